@@ -1,0 +1,1 @@
+"""singmap's numerics: mechanism model, branch-and-prune paver, singularity classification."""

@@ -1,0 +1,73 @@
+"""The expanded form of a quadratic system (THEORY.md §4.1).
+
+``Lambda(x) = A x - b = 0`` plus the definitions ``x_k = x_i**2`` (``squares``) and
+``x_k = x_i * x_j`` (``products``).  The first ``n_y`` variables are the *y* variables of the
+quadratic system (model coordinates first, then the kernel vectors ``xi``); they are the ones
+bisected and measured against ``sigma``.  The rest are auxiliaries (squares, products, slacks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class ExpandedSystem:
+    """A system ``Lambda(x) = 0, Gamma(x) = 0`` with globally valid initial bounds."""
+
+    names: tuple[str, ...]
+    n_y: int
+    lo: np.ndarray
+    hi: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    squares: np.ndarray
+    products: np.ndarray
+    n_q: int
+    xi_index: dict[str, np.ndarray] = field(default_factory=dict)
+    source: str = "config"
+
+    @property
+    def n_x(self) -> int:
+        """Number of variables of the expanded form."""
+        return len(self.names)
+
+    @property
+    def initial_box(self) -> np.ndarray:
+        """The initial box as a ``(2, n_x)`` array ``[lo; hi]``."""
+        return np.stack([self.lo, self.hi])
+
+    def box_from_q(self, q_lo: np.ndarray, q_hi: np.ndarray) -> np.ndarray:
+        """The initial box restricted to model coordinates in ``[q_lo, q_hi]``."""
+        box = self.initial_box.copy()
+        box[0, : self.n_q] = np.maximum(box[0, : self.n_q], q_lo)
+        box[1, : self.n_q] = np.minimum(box[1, : self.n_q], q_hi)
+        return box
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        """All equations at a point: linear rows, then squares, then products."""
+        sq, pr = self.squares, self.products
+        return np.concatenate(
+            [
+                self.A @ x - self.b,
+                x[sq[:, 0]] - x[sq[:, 1]] ** 2,
+                x[pr[:, 0]] - x[pr[:, 1]] * x[pr[:, 2]],
+            ]
+        )
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """Jacobian of :meth:`residual` at a point."""
+        sq, pr = self.squares, self.products
+        m = self.A.shape[0]
+        J = np.zeros((m + len(sq) + len(pr), self.n_x))
+        J[:m] = self.A
+        r = m + np.arange(len(sq))
+        J[r, sq[:, 0]] = 1.0
+        J[r, sq[:, 1]] -= 2.0 * x[sq[:, 1]]
+        r = m + len(sq) + np.arange(len(pr))
+        J[r, pr[:, 0]] = 1.0
+        J[r, pr[:, 1]] -= x[pr[:, 2]]
+        J[r, pr[:, 2]] -= x[pr[:, 1]]
+        return J
