@@ -1,0 +1,189 @@
+"""Branch-and-prune over a frontier of boxes (THEORY.md §4): contract, then stop or bisect.
+
+A box is contracted by interval propagation and, while that still shrinks it significantly, by
+the LP shrink.  An empty box is dropped, a box whose y variables are all narrower than ``sigma``
+is a solution box, any other box is bisected on its widest y variable.  Boxes are processed in
+batches (propagation is vectorised over a batch) but each box's subtree depends on that box
+alone, so runs split over processes or machines give the same solution boxes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from solver.contractors import Linearization, LPShrink, Propagation
+from solver.system import ExpandedSystem
+
+RHO = 0.9
+BATCH = 32
+MAX_CHEAP_ROUNDS = 8
+LP_FACTOR = 4.0
+
+
+@dataclass(frozen=True)
+class Limits:
+    """When a run stops early: processed boxes, wall seconds, or the first solution box."""
+
+    max_boxes: int | None = None
+    max_seconds: float | None = None
+    first_solution: bool = False
+
+
+@dataclass
+class PaveStats:
+    """Counters of one run."""
+
+    boxes_processed: int = 0
+    splits: int = 0
+    empty_by_propagation: int = 0
+    empty_by_lp: int = 0
+    lps: int = 0
+    solutions: int = 0
+    seconds: float = 0.0
+
+    def as_dict(self) -> dict:
+        """The counters as a JSON-ready dict."""
+        return asdict(self)
+
+
+@dataclass
+class PaveResult:
+    """Solution boxes, the open frontier left by a limit, and counters."""
+
+    solutions: np.ndarray
+    frontier: np.ndarray
+    stats: PaveStats = field(default_factory=PaveStats)
+
+    @property
+    def complete(self) -> bool:
+        """True when no box was left open: the solution boxes cover every solution."""
+        return len(self.frontier) == 0
+
+
+def widest(box: np.ndarray, n_y: int) -> int:
+    """Index of the widest y variable of a box (lowest index on ties)."""
+    return int(np.argmax(box[1, :n_y] - box[0, :n_y]))
+
+
+def bisect(box: np.ndarray, n_y: int) -> tuple[np.ndarray, np.ndarray]:
+    """Split a box at the midpoint of its widest y variable."""
+    j = widest(box, n_y)
+    mid = 0.5 * (box[0, j] + box[1, j])
+    left, right = box.copy(), box.copy()
+    left[1, j] = mid
+    right[0, j] = mid
+    return left, right
+
+
+class Paver:
+    """Solve one system over boxes; keeps the system's contractors (and LP model) for reuse."""
+
+    def __init__(self, system: ExpandedSystem, lp_factor: float = LP_FACTOR):
+        self.system = system
+        self.propagate = Propagation(system)
+        self.linearize = Linearization(system)
+        self.lp = LPShrink(system)
+        self.lp_factor = lp_factor
+
+    def sizes(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Width of the widest y variable of each box."""
+        n_y = self.system.n_y
+        return np.max(hi[..., :n_y] - lo[..., :n_y], axis=-1)
+
+    def _cheap(self, lo: np.ndarray, hi: np.ndarray, sigma: float):
+        """Propagation and linearization on a batch, alternated while a box shrinks enough."""
+        lo, hi, empty = self.propagate(lo, hi)
+        active = ~empty & (self.sizes(lo, hi) >= sigma)
+        for _ in range(MAX_CHEAP_ROUNDS):
+            (idx,) = np.nonzero(active)
+            if not len(idx):
+                break
+            before = self.sizes(lo[idx], hi[idx])
+            l2, h2, e2 = self.linearize(lo[idx], hi[idx])
+            l2, h2, e3 = self.propagate(np.where(e2[:, None], lo[idx], l2),
+                                        np.where(e2[:, None], hi[idx], h2))
+            lo[idx], hi[idx] = l2, h2
+            empty[idx] |= e2 | e3
+            after = self.sizes(l2, h2)
+            active[idx] = ~empty[idx] & (after < RHO * before) & (after >= sigma)
+        return lo, hi, empty
+
+    def _contract_lp(self, lo: np.ndarray, hi: np.ndarray, sigma: float, stats: PaveStats):
+        """LP-shrink a box (then the cheap contractors) until it stalls; ``None`` if empty."""
+        while True:
+            size = float(self.sizes(lo, hi))
+            if size < sigma or size < self.lp_factor * sigma:
+                return lo, hi
+            lps = self.lp.lps
+            shrunk = self.lp.shrink(lo, hi, min_width=0.5 * sigma)
+            stats.lps += self.lp.lps - lps
+            if shrunk is None:
+                stats.empty_by_lp += 1
+                return None
+            lo2, hi2, empty = self._cheap(shrunk[0][None], shrunk[1][None], sigma)
+            if empty[0]:
+                stats.empty_by_propagation += 1
+                return None
+            lo, hi = lo2[0], hi2[0]
+            if float(self.sizes(lo, hi)) > RHO * size:
+                return lo, hi
+
+    def run(self, sigma: float, boxes: np.ndarray | None = None,
+            limits: Limits = Limits()) -> PaveResult:
+        """Pave ``boxes`` (default: the initial box) down to solution boxes narrower than sigma."""
+        t0 = time.perf_counter()
+        n_y = self.system.n_y
+        stats = PaveStats()
+        stack = list(self.system.initial_box[None] if boxes is None else np.asarray(boxes, float))
+        stack.reverse()
+        solutions: list[np.ndarray] = []
+        stop = False
+        while stack and not stop:
+            batch = [stack.pop() for _ in range(min(BATCH, len(stack)))]
+            lo, hi, empty = self._cheap(np.stack([b[0] for b in batch]),
+                                        np.stack([b[1] for b in batch]), sigma)
+            children: list[np.ndarray] = []
+            for t in range(len(batch)):
+                if _limit_reached(limits, stats, t0, solutions):
+                    children.extend(batch[t:])
+                    stop = True
+                    break
+                stats.boxes_processed += 1
+                if empty[t]:
+                    stats.empty_by_propagation += 1
+                    continue
+                box = self._contract_lp(lo[t], hi[t], sigma, stats)
+                if box is None:
+                    continue
+                if float(self.sizes(*box)) < sigma:
+                    solutions.append(np.stack(box))
+                    continue
+                stats.splits += 1
+                children.extend(bisect(np.stack(box), n_y))
+            stack.extend(reversed(children))
+        stats.solutions = len(solutions)
+        stats.seconds = time.perf_counter() - t0
+        n_x = self.system.n_x
+        return PaveResult(
+            solutions=np.array(solutions).reshape(-1, 2, n_x),
+            frontier=np.array(stack[::-1]).reshape(-1, 2, n_x),
+            stats=stats,
+        )
+
+
+def _limit_reached(limits: Limits, stats: PaveStats, t0: float, solutions: list) -> bool:
+    """Whether a limit stops the run before the next box."""
+    if limits.first_solution and solutions:
+        return True
+    if limits.max_boxes is not None and stats.boxes_processed >= limits.max_boxes:
+        return True
+    return limits.max_seconds is not None and time.perf_counter() - t0 >= limits.max_seconds
+
+
+def pave(system: ExpandedSystem, sigma: float, boxes: np.ndarray | None = None,
+         limits: Limits = Limits()) -> PaveResult:
+    """One-shot paving of a system (builds a fresh :class:`Paver`)."""
+    return Paver(system).run(sigma, boxes, limits)
