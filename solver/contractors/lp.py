@@ -12,6 +12,9 @@ trusted after a confirming re-solve from a cold basis.
 
 from __future__ import annotations
 
+import os
+import sys
+
 import highspy
 import numpy as np
 
@@ -33,6 +36,21 @@ def _outward_grid(lo: float, hi: float) -> tuple[float, float]:
     return lo, hi
 
 
+def _quiet_highs() -> highspy.Highs:
+    """A silent HiGHS instance (the first one in a process prints a banner on fd 1)."""
+    sys.stdout.flush()
+    saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 class LPShrink:
     """Shrink a box of one system by minimising and maximising its y variables."""
 
@@ -41,8 +59,7 @@ class LPShrink:
         self.n_lin = system.A.shape[0]
         self.n_sq = len(system.squares)
         self.lps = 0
-        h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        h = _quiet_highs()
         h.setOptionValue("presolve", "off")
         h.setOptionValue("threads", 1)
         h.setOptionValue("simplex_strategy", 4)

@@ -32,21 +32,28 @@ class Propagation:
         self.ratio = ratio
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones."""
+        """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones.
+
+        Each box runs its own rounds until it stops gaining, so a box's result never depends on
+        the other boxes of the batch.
+        """
         lo, hi = lo.copy(), hi.copy()
         empty = np.zeros(len(lo), dtype=bool)
+        active = np.ones(len(lo), dtype=bool)
         for _ in range(self.max_rounds):
-            w0 = hi - lo
-            self._linear(lo, hi)
-            self._squares(lo, hi)
-            self._products(lo, hi)
-            empty |= np.any(lo > hi, axis=1)
-            if empty.all():
+            (idx,) = np.nonzero(active)
+            if not len(idx):
                 break
-            w1 = hi - lo
-            gain = np.where(w0 > 0, (w0 - w1) / np.where(w0 > 0, w0, 1.0), 0.0)
-            if np.max(np.where(empty[:, None], 0.0, gain)) < self.ratio:
-                break
+            a, b = lo[idx], hi[idx]
+            w0 = b - a
+            self._linear(a, b)
+            self._squares(a, b)
+            self._products(a, b)
+            lo[idx], hi[idx] = a, b
+            empty[idx] |= np.any(a > b, axis=1)
+            w1 = b - a
+            gain = np.where(w0 > 0, (w0 - w1) / np.where(w0 > 0, w0, 1.0), 0.0).max(axis=1)
+            active[idx] = ~empty[idx] & (gain >= self.ratio)
         return lo, hi, empty
 
     def _linear(self, lo: np.ndarray, hi: np.ndarray) -> None:
