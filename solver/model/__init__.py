@@ -1,0 +1,40 @@
+"""Mechanism format, compiled model (q, Phi, L) and the builder of the systems to solve."""
+
+from solver.model.angles import arc_interval
+from solver.model.compile import Model, compile_mechanism
+from solver.model.mechanism import (
+    Mechanism,
+    MechanismError,
+    Variable,
+    VelocitySpec,
+    load_mechanism,
+)
+from solver.model.systems import (
+    CONFIG,
+    FORWARD,
+    INVERSE,
+    Kernel,
+    Orthogonal,
+    SystemSpec,
+    build_system,
+    lift,
+)
+
+__all__ = [
+    "CONFIG",
+    "FORWARD",
+    "INVERSE",
+    "Kernel",
+    "Mechanism",
+    "MechanismError",
+    "Model",
+    "Orthogonal",
+    "SystemSpec",
+    "Variable",
+    "VelocitySpec",
+    "arc_interval",
+    "build_system",
+    "compile_mechanism",
+    "lift",
+    "load_mechanism",
+]
