@@ -41,6 +41,7 @@ class PaveStats:
     empty_by_propagation: int = 0
     empty_by_lp: int = 0
     lps: int = 0
+    lp_seconds: float = 0.0
     solutions: int = 0
     seconds: float = 0.0
 
@@ -117,9 +118,10 @@ class Paver:
             size = float(self.sizes(lo, hi))
             if size < sigma or size < self.lp_factor * sigma:
                 return lo, hi
-            lps = self.lp.lps
+            lps, lp_seconds = self.lp.lps, self.lp.seconds
             shrunk = self.lp.shrink(lo, hi, min_width=0.5 * sigma)
             stats.lps += self.lp.lps - lps
+            stats.lp_seconds += self.lp.seconds - lp_seconds
             if shrunk is None:
                 stats.empty_by_lp += 1
                 return None

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 import highspy
 import numpy as np
@@ -59,6 +60,7 @@ class LPShrink:
         self.n_lin = system.A.shape[0]
         self.n_sq = len(system.squares)
         self.lps = 0
+        self.seconds = 0.0
         h = _quiet_highs()
         h.setOptionValue("presolve", "off")
         h.setOptionValue("threads", 1)
@@ -125,7 +127,9 @@ class LPShrink:
             h.changeColCost(self.cost_col, 0.0)
             self.cost_col = col
         h.changeColCost(col, sense)
+        t0 = time.perf_counter()
         h.run()
+        self.seconds += time.perf_counter() - t0
         self.lps += 1
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kOptimal:
