@@ -15,14 +15,6 @@ def example(name: str) -> Model:
     return compile_mechanism(load_mechanism(f"examples/{name}.json"))
 
 
-def q_of(model: Model, u: np.ndarray) -> np.ndarray:
-    """Coordinates q of user values u (reals as they are, angles as cos, sin)."""
-    q = []
-    for var, value in zip(model.mechanism.variables, u, strict=True):
-        q += [value] if var.kind == "real" else [math.cos(value), math.sin(value)]
-    return np.array(q)
-
-
 def solve_config(model: Model, seed: int, extra=None) -> np.ndarray:
     """User values u on the configuration manifold (plus ``extra(u) = 0``), by least squares;
     fixed variables keep their value."""
@@ -37,7 +29,7 @@ def solve_config(model: Model, seed: int, extra=None) -> np.ndarray:
 
     def f(w):
         u = full(w)
-        r = model.phi_at(q_of(model, u))[: model.N]
+        r = model.phi_at(model.q_of(u))[: model.N]
         return r if extra is None else np.append(r, extra(u))
 
     for _ in range(50):
@@ -55,7 +47,7 @@ def test_planar_shapes_and_column_order():
     assert model.columns == ("x", "y", "tA", "tE", "tB", "tC", "tD", "tG")
     assert model.qnames[:4] == ("x", "y", "cos(tA)", "sin(tA)")
     assert len(model.qnames) == 14
-    q = q_of(model, np.zeros(8))
+    q = model.q_of(np.zeros(8))
     assert model.L_at(q).shape == (6, 8)
     L = model.L_at(q)
     np.testing.assert_array_equal(model.submatrix("L_I", L), L[:, [0, 1, 4, 5, 6, 7]])
@@ -70,19 +62,28 @@ def test_L_is_the_derivative_of_phi(name):
     index = {v.name: i for i, v in enumerate(model.mechanism.variables)}
     for seed in range(3):
         u = solve_config(model, seed)
-        L = model.L_at(q_of(model, u))
+        L = model.L_at(model.q_of(u))
         h = 1e-6
         for j, col in enumerate(model.columns):
             e = np.zeros(len(u))
             e[index[col]] = h
-            fd = (model.phi_at(q_of(model, u + e)) - model.phi_at(q_of(model, u - e))) / (2 * h)
+            fd = (model.phi_at(model.q_of(u + e)) - model.phi_at(model.q_of(u - e))) / (2 * h)
             np.testing.assert_allclose(L[:, j], fd[: model.N], atol=1e-8)
+
+
+def test_q_of_user_values():
+    model = example("fourbar")
+    u = np.array([[0.1, 0.2, 0.3], [1.0, -2.0, 3.0]])
+    q = model.q_of(u)
+    assert q.shape == (2, 6)
+    np.testing.assert_array_equal(q[1], [np.cos(1), np.sin(1), np.cos(-2), np.sin(-2),
+                                         np.cos(3), np.sin(3)])
 
 
 def test_L_at_is_vectorised():
     model = example("planar_2dof")
     rng = np.random.default_rng(0)
-    qs = np.stack([q_of(model, rng.uniform(-3, 3, 8)) for _ in range(5)])
+    qs = np.stack([model.q_of(rng.uniform(-3, 3, 8)) for _ in range(5)])
     batch = model.L_at(qs)
     assert batch.shape == (5, 6, 8)
     for k in range(5):
@@ -111,7 +112,7 @@ def test_explicit_velocity_is_reordered():
                               ["2*cos(t1)", "4*cos(t2)", "-3*cos(t3)"]]}
     explicit = compile_mechanism(load_mechanism(d))
     derived = example("fourbar")
-    q = q_of(derived, np.array([0.3, -1.2, 2.0]))
+    q = derived.q_of(np.array([0.3, -1.2, 2.0]))
     assert explicit.columns == ("t3", "t1", "t2")
     np.testing.assert_allclose(explicit.L_at(q), derived.L_at(q), atol=1e-15)
 
@@ -123,7 +124,7 @@ def test_fourbar_has_two_assembly_modes_at_fixed_crank():
     modes = {tuple(np.round(solve_config(model, seed)[1:], 6)) for seed in range(12)}
     assert len(modes) == 2
     for t2, t3 in modes:
-        q = q_of(model, np.array([0.7, t2, t3]))
+        q = model.q_of(np.array([0.7, t2, t3]))
         assert np.all(q >= model.q_lo) and np.all(q <= model.q_hi)
         assert np.abs(model.phi_at(q)).max() < 1e-5
 

@@ -55,6 +55,16 @@ class Model:
         """Number of coordinates."""
         return len(self.qnames)
 
+    def q_of(self, u: np.ndarray) -> np.ndarray:
+        """Coordinates q of user values ``u`` (variables in declaration order; angles in
+        radians), or of points ``u[..., :]``."""
+        u = np.asarray(u, dtype=float)
+        parts = []
+        for k, var in enumerate(self.mechanism.variables):
+            t = u[..., k]
+            parts += [t] if var.kind == "real" else [np.cos(t), np.sin(t)]
+        return np.stack(parts, axis=-1)
+
     def phi_at(self, q: np.ndarray) -> np.ndarray:
         """Loop residuals then circle residuals ``c^2 + s^2 - 1`` at q (or at points q[..., :])."""
         return self._phi_eval(q)

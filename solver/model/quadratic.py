@@ -73,7 +73,8 @@ class _Variables:
         if a == b:
             low = 0.0 if la <= 0.0 <= ha else min(la * la, ha * ha)
             high = max(la * la, ha * ha)
-            name = f"{self.names[a]}^2"
+            base = self.names[a]
+            name = f"({base})^2" if "^" in base or "*" in base else f"{base}^2"
         else:
             corners = (la * lb, la * hb, ha * lb, ha * hb)
             low, high = min(corners), max(corners)
