@@ -1,0 +1,185 @@
+"""The FastAPI app: ``/v1/jobs`` (submit, poll, boxes, result, cancel) and ``/healthz``.
+
+``uvicorn service.app:app`` serves it with settings from the environment; tests and
+``singmap serve`` build their own with :func:`create_app`.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+import time
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, FastAPI, HTTPException, Query, Request, Response
+from fastapi.responses import JSONResponse, StreamingResponse
+from redis.exceptions import RedisError
+
+from service.config import Settings
+from service.errors import mechanism_invalid
+from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
+from service.security import BodyLimit, require_token
+from service.store import TERMINAL, JobStore, connect
+from service.views import WITH_BOXES, job_info, result_stream
+from solver.classes import TYPES, as_class
+from solver.model import MechanismError
+from worker.context import build_context
+from worker.prepave import initial_tasks
+from worker.records import class_key
+
+router = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
+
+
+def get_store(request: Request) -> JobStore:
+    """The app's job store."""
+    return request.app.state.store
+
+
+Store = Annotated[JobStore, Depends(get_store)]
+
+
+def stored_job(store: JobStore, job_id: str) -> dict[str, str]:
+    """A job's hash, or 404."""
+    job = store.job(job_id)
+    if job is None:
+        raise HTTPException(404, f"no job with id '{job_id}' (unknown or expired)")
+    return job
+
+
+def class_value(text: str, name: str) -> str:
+    """A class given as ``RI,IO`` or ``(RI, IO)``, as an index value; 422 if unknown."""
+    types = [t.strip() for t in text.strip("() ").split(",") if t.strip()]
+    unknown = [t for t in types if t not in TYPES]
+    if not types or unknown:
+        raise HTTPException(422, [{"loc": ["query", name], "type": "value_error",
+                                   "msg": f"not a class: {text!r} (types are {', '.join(TYPES)})"}])
+    return class_key(as_class(set(types)))
+
+
+@router.post("/jobs", status_code=202, response_model=JobAccepted,
+             responses={413: {"description": "Body too large"}})
+def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
+    """Validate and compile the mechanism, pre-pave it into tasks and queue them."""
+    options = body.options
+    try:
+        context = build_context(body.mechanism, options.sigma, options.classify)
+    except MechanismError as err:
+        raise mechanism_invalid(err) from None
+    tasks, processed = initial_tasks(context, store.settings, options.max_boxes)
+    job_id = secrets.token_urlsafe(16)
+    fields = {
+        "name": context.model.mechanism.name,
+        "mechanism": json.dumps(body.mechanism),
+        "options": options.model_dump_json(),
+        "sigma": options.sigma,
+        "classify": int(options.classify),
+        "boxes_processed": processed,
+    }
+    if options.max_boxes is not None:
+        fields["max_boxes"] = options.max_boxes
+    if options.max_seconds is not None:
+        fields["deadline"] = time.time() + options.max_seconds
+    store.create(job_id, fields, tasks)
+    response.headers["Location"] = f"/v1/jobs/{job_id}"
+    return JobAccepted(id=job_id, status="queued")
+
+
+@router.get("/jobs", response_model=JobList)
+def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
+    """The newest jobs first."""
+    jobs = []
+    for job_id in store.job_ids(limit):
+        job = store.job(job_id)
+        if job is not None:
+            jobs.append(job_info(store, job_id, job))
+    return JobList(jobs=jobs)
+
+
+@router.get("/jobs/{job_id}", response_model=JobInfo)
+def get_job(job_id: str, store: Store) -> JobInfo:
+    """Status and progress; the summary once the job is done (or truncated)."""
+    return job_info(store, job_id, stored_job(store, job_id))
+
+
+@router.delete("/jobs/{job_id}", response_model=JobInfo)
+def cancel(job_id: str, store: Store) -> JobInfo:
+    """Cancel a queued or running job; its remaining tasks end without work. 409 if it ended."""
+    job = stored_job(store, job_id)
+    if job["status"] in TERMINAL:
+        raise HTTPException(409, f"job '{job_id}' has already ended: {job['status']}")
+    store.end(job_id, "cancelled", "cancelled by request")
+    return job_info(store, job_id, stored_job(store, job_id))
+
+
+@router.get("/jobs/{job_id}/boxes", response_model=BoxPage)
+def boxes(
+    job_id: str,
+    request: Request,
+    store: Store,
+    source: Annotated[str | None, Query(description="forward or inverse")] = None,
+    candidate: Annotated[str | None, Query(description="A candidate class, e.g. RI,IO")] = None,
+    confirmed: Annotated[str | None, Query(description="A confirmed class, e.g. RO,II")] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    cursor: Annotated[str | None, Query(description="From the previous page")] = None,
+) -> BoxPage:
+    """Box records in a stable order, one page at a time; filters combine (a page may then be
+    shorter than ``limit``, and ``next`` is still right)."""
+    stored_job(store, job_id)
+    filters = [("source", source)] if source else []
+    filters += [(kind, class_value(value, kind)) for kind, value in
+                (("candidate", candidate), ("confirmed", confirmed)) if value]
+    texts, next_cursor = store.page(job_id, filters[0] if filters else None, cursor, limit)
+    records = [json.loads(t) for t in texts if t is not None]
+    records = [r for r in records if all(_matches(r, kind, value) for kind, value in filters)]
+    next_url = None
+    if next_cursor is not None:
+        next_url = str(request.url.include_query_params(cursor=next_cursor))
+    return BoxPage(boxes=records, cursor=next_cursor, next=next_url)
+
+
+RECORD_FIELD = {"candidate": "candidates", "confirmed": "confirmed"}
+
+
+def _matches(record: dict, kind: str, value: str) -> bool:
+    """Whether a record has ``value`` as its source, or among its candidate/confirmed classes."""
+    if kind == "source":
+        return record["source"] == value
+    return value in (class_key(c) for c in record.get(RECORD_FIELD[kind], ()))
+
+
+@router.get("/jobs/{job_id}/result", responses={200: {"content": {"application/json": {}}}})
+def result(job_id: str, store: Store) -> StreamingResponse:
+    """The whole result in the CLI's result.json format, streamed. 409 until the job ends."""
+    job = stored_job(store, job_id)
+    if job["status"] not in WITH_BOXES:
+        raise HTTPException(409, f"job '{job_id}' is {job['status']}; the result is there "
+                                 "once it is done or truncated")
+    return StreamingResponse(result_stream(store, job_id, job), media_type="application/json")
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The app for ``settings`` (default: from the environment)."""
+    settings = settings or Settings.from_env()
+    app = FastAPI(
+        title="singmap",
+        version="1",
+        summary="Singularity sets of robot manipulators, classified into Zlatanov's 21 classes.",
+    )
+    app.state.settings = settings
+    app.state.store = JobStore(connect(settings.redis_url), settings)
+    app.include_router(router)
+
+    @app.get("/healthz", response_model=Health, responses={503: {"description": "No Redis"}})
+    def healthz() -> Health | JSONResponse:
+        """Whether the API reaches Redis."""
+        try:
+            app.state.store.redis.ping()
+        except RedisError as err:
+            return JSONResponse({"status": "error", "redis": str(err)}, status_code=503)
+        return Health(status="ok", redis="ok")
+
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    return app
+
+
+app = create_app()

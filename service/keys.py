@@ -1,0 +1,53 @@
+"""Redis key names: every key of a job lives under ``singmap:job:<id>``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+ROOT = "singmap"
+JOBS = f"{ROOT}:jobs"
+ACTIVE = f"{ROOT}:active"
+
+
+@dataclass(frozen=True)
+class JobKeys:
+    """The keys of one job."""
+
+    job_id: str
+
+    @property
+    def prefix(self) -> str:
+        """The common prefix of the job's keys."""
+        return f"{ROOT}:job:{self.job_id}"
+
+    @property
+    def job(self) -> str:
+        """Hash: status, options, counters, timestamps."""
+        return self.prefix
+
+    @property
+    def running(self) -> str:
+        """Hash: task id -> phase (``solving`` / ``classifying``) of the tasks holding a lease."""
+        return f"{self.prefix}:running"
+
+    @property
+    def boxes(self) -> str:
+        """Hash: box key -> box record (JSON)."""
+        return f"{self.prefix}:boxes"
+
+    @property
+    def order(self) -> str:
+        """Sorted set (all scores 0): every box key, in lexicographic order."""
+        return f"{self.prefix}:order"
+
+    def task(self, task_id: str) -> str:
+        """Hash: a task's system, boxes, state and run count."""
+        return f"{self.prefix}:task:{task_id}"
+
+    def lease(self, task_id: str) -> str:
+        """String with a TTL: the token of the worker running a task."""
+        return f"{self.prefix}:lease:{task_id}"
+
+    def index(self, kind: str, value: str) -> str:
+        """Sorted set (scores 0): keys of the boxes whose ``kind`` (class, source) has ``value``."""
+        return f"{self.prefix}:idx:{kind}:{value}"

@@ -1,0 +1,101 @@
+"""Request and response models: the API contract (they make the OpenAPI page)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Status = Literal["queued", "solving", "classifying", "done", "failed", "cancelled", "truncated"]
+
+FOURBAR = {
+    "name": "fourbar",
+    "variables": [
+        {"name": "t1", "kind": "angle", "role": "input"},
+        {"name": "t2", "kind": "angle", "role": "passive"},
+        {"name": "t3", "kind": "angle", "role": "output"},
+    ],
+    "equations": [
+        "2*cos(t1) + 4*cos(t2) = 4 + 3*cos(t3)",
+        "2*sin(t1) + 4*sin(t2) = 3*sin(t3)",
+    ],
+}
+
+
+class JobOptions(BaseModel):
+    """How to solve: the box size and optional limits that end a job early as ``truncated``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    sigma: float = Field(0.1, gt=0, description="Solution boxes are narrower than sigma.")
+    classify: bool = Field(True, description="Classify every box (false: only solve).")
+    max_boxes: int | None = Field(None, ge=1, description="Stop after processing this many boxes.")
+    max_seconds: float | None = Field(None, gt=0, description="Stop this long after submission.")
+
+
+class JobRequest(BaseModel):
+    """A mechanism (the same JSON as a mechanism file) and the options of the run."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"mechanism": FOURBAR, "options": {"sigma": 0.1}}]},
+    )
+
+    mechanism: dict[str, Any] = Field(description="The mechanism, as in a mechanism file.")
+    options: JobOptions = Field(default_factory=JobOptions)
+
+
+class JobAccepted(BaseModel):
+    """The answer to a submission; poll ``Location`` for progress."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"id": "x3Jq…", "status": "queued"}]})
+
+    id: str
+    status: Status
+
+
+class Progress(BaseModel):
+    """Counters of a job's tasks and boxes."""
+
+    tasks_queued: int
+    tasks_running: int
+    tasks_done: int
+    tasks_requeued: int = Field(description="Tasks re-run after their worker was lost.")
+    boxes_processed: int
+    boxes_found: int
+    boxes_classified: int
+    elapsed_seconds: float
+
+
+class JobInfo(BaseModel):
+    """A job's status, progress and, once it has ended with boxes, its summary."""
+
+    id: str
+    status: Status
+    mechanism: str
+    options: JobOptions
+    progress: Progress
+    summary: dict[str, Any] | None = Field(
+        None, description="As in result.json: boxes per source and candidate set, confirmed.")
+    error: str | None = None
+
+
+class JobList(BaseModel):
+    """The newest jobs first."""
+
+    jobs: list[JobInfo]
+
+
+class BoxPage(BaseModel):
+    """One page of box records (as in result.json) and the link to the next page."""
+
+    boxes: list[dict[str, Any]]
+    cursor: str | None = Field(None, description="Pass as ``cursor`` for the next page.")
+    next: str | None = Field(None, description="URL of the next page; null on the last one.")
+
+
+class Health(BaseModel):
+    """Liveness of the API and its Redis."""
+
+    status: Literal["ok"]
+    redis: str

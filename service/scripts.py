@@ -1,0 +1,119 @@
+"""Lua scripts that change a job's state atomically (one script = one Redis transaction)."""
+
+from __future__ import annotations
+
+NOW = """
+local function now()
+  local t = redis.call('TIME')
+  return tonumber(t[1]) + tonumber(t[2]) / 1e6
+end
+"""
+
+# KEYS: job, task, running, lease.  ARGV: task id, lease token, lease ms.
+# Returns the job status after the claim, 'gone' (no such task, or done) or 'busy' (leased).
+CLAIM = NOW + """
+local state = redis.call('HGET', KEYS[2], 'state')
+if (not state) or state == 'done' then return 'gone' end
+if redis.call('EXISTS', KEYS[4]) == 1 then return 'busy' end
+redis.call('SET', KEYS[4], ARGV[2], 'PX', ARGV[3])
+redis.call('HSET', KEYS[2], 'state', 'running')
+redis.call('HINCRBY', KEYS[2], 'runs', 1)
+redis.call('HSET', KEYS[3], ARGV[1], 'solving')
+local status = redis.call('HGET', KEYS[1], 'status')
+if status == 'queued' then
+  status = 'running'
+  redis.call('HSET', KEYS[1], 'status', status, 'started_at', now())
+end
+return status
+"""
+
+# KEYS: running, lease.  ARGV: task id, lease token, lease ms, phase.
+# Extends the lease and records the phase; 0 when the lease was lost.
+HEARTBEAT = """
+if redis.call('GET', KEYS[2]) ~= ARGV[2] then return 0 end
+redis.call('PEXPIRE', KEYS[2], ARGV[3])
+redis.call('HSET', KEYS[1], ARGV[1], ARGV[4])
+return 1
+"""
+
+# KEYS: task, running, lease.  ARGV: task id, lease token.
+# Gives a task back to the queue after its run raised (RQ's retry then runs it again).
+RELEASE = """
+if redis.call('GET', KEYS[3]) ~= ARGV[2] then return 0 end
+redis.call('DEL', KEYS[3])
+redis.call('HDEL', KEYS[2], ARGV[1])
+if redis.call('HGET', KEYS[1], 'state') == 'running' then
+  redis.call('HSET', KEYS[1], 'state', 'queued')
+end
+return 1
+"""
+
+# KEYS: job, task, running, lease, boxes, order, active set.
+# ARGV: task id, job id, JSON {boxes: [[key, record, [index keys]]],
+#       children: [[task key, system, boxes JSON]], found, classified, processed}.
+# Records a task's boxes and registers its children, once: a second commit of the same task
+# is a no-op.  The pending-task counter moves in the same script, so the job reaches its final
+# status (done, or truncated when a limit dropped open boxes) exactly once.
+# Returns {1, children registered} or {0, 0} for a repeated commit.
+COMMIT = NOW + """
+local job, task, running, lease = KEYS[1], KEYS[2], KEYS[3], KEYS[4]
+local state = redis.call('HGET', task, 'state')
+if (not state) or state == 'done' then return {0, 0} end
+local c = cjson.decode(ARGV[3])
+local expire_at = redis.call('HGET', job, 'expire_at')
+local status = redis.call('HGET', job, 'status')
+redis.call('HSET', task, 'state', 'done')
+redis.call('HDEL', running, ARGV[1])
+redis.call('DEL', lease)
+local added = 0
+if status == 'running' then
+  for _, b in ipairs(c.boxes) do
+    redis.call('HSET', KEYS[5], b[1], b[2])
+    redis.call('ZADD', KEYS[6], 0, b[1])
+    for _, k in ipairs(b[3]) do
+      redis.call('ZADD', k, 0, b[1])
+      redis.call('EXPIREAT', k, expire_at)
+    end
+  end
+  redis.call('HINCRBY', job, 'boxes_found', c.found)
+  redis.call('HINCRBY', job, 'boxes_classified', c.classified)
+  local processed = redis.call('HINCRBY', job, 'boxes_processed', c.processed)
+  local max_boxes = tonumber(redis.call('HGET', job, 'max_boxes') or '')
+  local deadline = tonumber(redis.call('HGET', job, 'deadline') or '')
+  local over = (max_boxes and processed >= max_boxes) or (deadline and now() >= deadline)
+  if #c.children > 0 and (over or redis.call('HGET', job, 'truncated') == '1') then
+    redis.call('HSET', job, 'truncated', '1')
+  else
+    for _, ch in ipairs(c.children) do
+      redis.call('HSET', ch[1], 'system', ch[2], 'boxes', ch[3], 'state', 'queued', 'runs', 0)
+      redis.call('EXPIREAT', ch[1], expire_at)
+      added = added + 1
+    end
+    redis.call('HINCRBY', job, 'tasks_total', added)
+  end
+end
+redis.call('HINCRBY', job, 'tasks_done', 1)
+local pending = redis.call('HINCRBY', job, 'pending', added - 1)
+if pending <= 0 then
+  redis.call('SREM', KEYS[7], ARGV[2])
+  if status == 'running' then
+    local final = 'done'
+    if redis.call('HGET', job, 'truncated') == '1' then final = 'truncated' end
+    redis.call('HSET', job, 'status', final, 'finished_at', now())
+  end
+end
+for i = 5, 6 do
+  if redis.call('EXISTS', KEYS[i]) == 1 then redis.call('EXPIREAT', KEYS[i], expire_at) end
+end
+return {1, added}
+"""
+
+# KEYS: job, active set.  ARGV: job id, new status (cancelled or failed), error message.
+# Ends a queued or running job; its remaining tasks then finish without work.
+END = NOW + """
+local status = redis.call('HGET', KEYS[1], 'status')
+if status ~= 'queued' and status ~= 'running' then return status end
+redis.call('HSET', KEYS[1], 'status', ARGV[2], 'finished_at', now(), 'error', ARGV[3])
+redis.call('SREM', KEYS[2], ARGV[1])
+return ARGV[2]
+"""

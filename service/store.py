@@ -1,0 +1,258 @@
+"""Access to the Redis job store: jobs, tasks, leases, box records (key names in service.keys)."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from redis import Redis, WatchError
+from rq import Queue
+
+from service import scripts
+from service.config import Settings
+from service.keys import ACTIVE, JOBS, JobKeys
+from worker.enqueue import enqueue_tasks
+
+TERMINAL = ("done", "failed", "cancelled", "truncated")
+
+
+@dataclass(frozen=True)
+class Task:
+    """A unit of work: boxes of one system to pave, and solution boxes to classify."""
+
+    task_id: str
+    system: str
+    boxes: list = field(default_factory=list)
+    solutions: list = field(default_factory=list)
+
+    def fields(self) -> dict[str, str | int]:
+        """The task's hash fields when it is registered."""
+        return {
+            "system": self.system,
+            "boxes": json.dumps(self.boxes),
+            "solutions": json.dumps(self.solutions),
+            "state": "queued",
+            "runs": 0,
+        }
+
+
+@dataclass(frozen=True)
+class BoxRecord:
+    """One stored box: its key (the stable order), its JSON record and its index values."""
+
+    key: str
+    record: str
+    indexes: tuple[tuple[str, str], ...]
+
+
+@dataclass
+class Outcome:
+    """What a task run produced: its boxes, the open boxes left over, and counters."""
+
+    records: list[BoxRecord] = field(default_factory=list)
+    frontier: list[list] = field(default_factory=list)
+    system: str = ""
+    classified: int = 0
+    processed: int = 0
+
+
+def chunks(boxes: list, parts: int) -> list[list]:
+    """Deal boxes into at most ``parts`` non-empty lists (neighbours go to different lists)."""
+    n = min(parts, len(boxes))
+    return [boxes[i::n] for i in range(n)]
+
+
+def connect(url: str) -> Redis:
+    """A Redis client that answers with str (the store's own keys hold only text)."""
+    return Redis.from_url(url, decode_responses=True)
+
+
+class JobStore:
+    """Jobs and their tasks and boxes in Redis; every state change is one atomic script."""
+
+    def __init__(self, redis: Redis, settings: Settings):
+        self.redis = redis
+        self.settings = settings
+        self.queue = Queue(settings.queue, connection=redis)
+        self._claim = redis.register_script(scripts.CLAIM)
+        self._heartbeat = redis.register_script(scripts.HEARTBEAT)
+        self._release = redis.register_script(scripts.RELEASE)
+        self._commit = redis.register_script(scripts.COMMIT)
+        self._end = redis.register_script(scripts.END)
+
+    # jobs
+
+    def create(self, job_id: str, fields: dict[str, str | int | float], tasks: list[Task]) -> None:
+        """Register a job and its first tasks and enqueue them, in one transaction."""
+        keys = JobKeys(job_id)
+        now = time.time()
+        expire_at = int(now + self.settings.job_ttl)
+        record = {
+            "tasks_done": 0,
+            "tasks_requeued": 0,
+            "boxes_found": 0,
+            "boxes_classified": 0,
+            "boxes_processed": 0,
+            **fields,
+            "status": "queued",
+            "created_at": now,
+            "expire_at": expire_at,
+            "pending": len(tasks),
+            "tasks_total": len(tasks),
+        }
+        with self.redis.pipeline() as pipe:
+            pipe.hset(keys.job, mapping=record)
+            pipe.expireat(keys.job, expire_at)
+            for task in tasks:
+                pipe.hset(keys.task(task.task_id), mapping=task.fields())
+                pipe.expireat(keys.task(task.task_id), expire_at)
+            pipe.zadd(JOBS, {job_id: now})
+            pipe.sadd(ACTIVE, job_id)
+            enqueue_tasks(self.queue, self.settings, job_id, [t.task_id for t in tasks], pipe)
+            pipe.execute()
+
+    def job(self, job_id: str) -> dict[str, str] | None:
+        """The job's hash, or None for an unknown (or expired) id."""
+        return self.redis.hgetall(JobKeys(job_id).job) or None
+
+    def phases(self, job_id: str) -> list[str]:
+        """The phases of the job's running tasks."""
+        return self.redis.hvals(JobKeys(job_id).running)
+
+    def job_ids(self, limit: int) -> list[str]:
+        """The newest job ids, dropping the ones whose keys expired."""
+        ids = self.redis.zrevrange(JOBS, 0, limit - 1)
+        with self.redis.pipeline(transaction=False) as pipe:
+            for job_id in ids:
+                pipe.exists(JobKeys(job_id).job)
+            alive = pipe.execute()
+        gone = [job_id for job_id, ok in zip(ids, alive, strict=True) if not ok]
+        if gone:
+            self.redis.zrem(JOBS, *gone)
+        return [job_id for job_id, ok in zip(ids, alive, strict=True) if ok]
+
+    def save_summary(self, job_id: str, text: str) -> None:
+        """Keep an ended job's summary (JSON) in its hash."""
+        self.redis.hset(JobKeys(job_id).job, "summary", text)
+
+    def end(self, job_id: str, status: str, error: str = "") -> str:
+        """Move a queued or running job to ``status``; returns the status it has afterwards."""
+        keys = JobKeys(job_id)
+        return self._end(keys=[keys.job, ACTIVE], args=[job_id, status, error])
+
+    def active_jobs(self) -> list[str]:
+        """Ids of the jobs that still have pending tasks."""
+        return list(self.redis.smembers(ACTIVE))
+
+    # tasks
+
+    def task(self, job_id: str, task_id: str) -> dict[str, str]:
+        """A task's hash (empty if it does not exist)."""
+        return self.redis.hgetall(JobKeys(job_id).task(task_id))
+
+    def claim(self, job_id: str, task_id: str, token: str) -> str:
+        """Take the lease of a task: the job status, or ``gone`` / ``busy`` when it is not ours."""
+        keys = JobKeys(job_id)
+        return self._claim(
+            keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id)],
+            args=[task_id, token, self._lease_ms()],
+        )
+
+    def heartbeat(self, job_id: str, task_id: str, token: str, phase: str) -> bool:
+        """Extend a task's lease and record its phase; False when the lease was lost."""
+        keys = JobKeys(job_id)
+        return bool(self._heartbeat(
+            keys=[keys.running, keys.lease(task_id)],
+            args=[task_id, token, self._lease_ms(), phase],
+        ))
+
+    def release(self, job_id: str, task_id: str, token: str) -> None:
+        """Give a task back after its run raised, so that RQ's retry can claim it."""
+        keys = JobKeys(job_id)
+        self._release(keys=[keys.task(task_id), keys.running, keys.lease(task_id)],
+                      args=[task_id, token])
+
+    def commit(self, job_id: str, task_id: str, outcome: Outcome) -> bool:
+        """Record a task's outcome and enqueue its children, once; False for a repeated commit."""
+        keys = JobKeys(job_id)
+        children = [(f"{task_id}.{i}", part)
+                    for i, part in enumerate(chunks(outcome.frontier, self.settings.fanout))]
+        blob = json.dumps({
+            "boxes": [[r.key, r.record, [keys.index(*i) for i in r.indexes]]
+                      for r in outcome.records],
+            "children": [[keys.task(tid), outcome.system, json.dumps(boxes)]
+                         for tid, boxes in children],
+            "found": len(outcome.records),
+            "classified": outcome.classified,
+            "processed": outcome.processed,
+        })
+        with self.redis.pipeline() as pipe:
+            while True:
+                try:
+                    pipe.watch(keys.task(task_id))
+                    if pipe.hget(keys.task(task_id), "state") in (None, "done"):
+                        return False
+                    pipe.multi()
+                    self._commit(
+                        keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id),
+                              keys.boxes, keys.order, ACTIVE],
+                        args=[task_id, job_id, blob],
+                        client=pipe,
+                    )
+                    enqueue_tasks(self.queue, self.settings, job_id,
+                                  [tid for tid, _ in children], pipe)
+                    pipe.execute()
+                    return True
+                except WatchError:
+                    continue
+
+    def reap(self, job_id: str) -> list[str]:
+        """Re-queue the job's running tasks whose lease expired; returns their ids."""
+        keys = JobKeys(job_id)
+        requeued = []
+        for task_id in self.redis.hkeys(keys.running):
+            with self.redis.pipeline() as pipe:
+                try:
+                    pipe.watch(keys.task(task_id), keys.lease(task_id))
+                    if pipe.exists(keys.lease(task_id)) or (
+                            pipe.hget(keys.task(task_id), "state") != "running"):
+                        continue
+                    pipe.multi()
+                    pipe.hset(keys.task(task_id), "state", "queued")
+                    pipe.hdel(keys.running, task_id)
+                    pipe.hincrby(keys.job, "tasks_requeued", 1)
+                    enqueue_tasks(self.queue, self.settings, job_id, [task_id], pipe)
+                    pipe.execute()
+                    requeued.append(task_id)
+                except WatchError:
+                    continue
+        return requeued
+
+    def _lease_ms(self) -> int:
+        """The lease length in milliseconds."""
+        return int(self.settings.lease_seconds * 1000)
+
+    # boxes
+
+    def page(self, job_id: str, index: tuple[str, str] | None, cursor: str | None,
+             limit: int) -> tuple[list[str], str | None]:
+        """Up to ``limit`` records after ``cursor`` in key order, and the next page's cursor."""
+        keys = JobKeys(job_id)
+        zkey = keys.index(*index) if index else keys.order
+        start = f"({cursor}" if cursor else "-"
+        box_keys = self.redis.zrangebylex(zkey, start, "+", start=0, num=limit + 1)
+        more = len(box_keys) > limit
+        box_keys = box_keys[:limit]
+        records = self.redis.hmget(keys.boxes, box_keys) if box_keys else []
+        return records, (box_keys[-1] if more else None)
+
+    def records(self, job_id: str, batch: int = 1000) -> Iterator[str]:
+        """Every record of the job in key order, fetched ``batch`` at a time."""
+        cursor = None
+        while True:
+            records, cursor = self.page(job_id, None, cursor, batch)
+            yield from records
+            if cursor is None:
+                return

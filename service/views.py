@@ -1,0 +1,99 @@
+"""What the API shows of a stored job: status, progress, summary and the result document."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterable, Iterator
+
+from service.models import JobInfo, JobOptions, Progress
+from service.store import TERMINAL, JobStore
+from solver.io import result_document, summary
+from solver.model import compile_mechanism, load_mechanism
+
+WITH_BOXES = ("done", "truncated")
+SUMMARY_FIELDS = ("source", "candidates", "confirmed")
+
+
+def status_of(job: dict[str, str], phases: list[str]) -> str:
+    """The public status: a running job is ``classifying`` once only classification is left."""
+    status = job["status"]
+    if status == "queued" or status in TERMINAL:
+        return status
+    if phases and queued_tasks(job, phases) == 0 and all(p == "classifying" for p in phases):
+        return "classifying"
+    return "solving"
+
+
+def queued_tasks(job: dict[str, str], phases: list[str]) -> int:
+    """Tasks waiting for a worker (none once the job has ended)."""
+    if job["status"] in TERMINAL:
+        return 0
+    return max(0, int(job["pending"]) - len(phases))
+
+
+def job_summary(store: JobStore, job_id: str, job: dict[str, str]) -> dict | None:
+    """solver.io.summary of an ended job's boxes, computed once and kept in the job's hash."""
+    if job["status"] not in WITH_BOXES:
+        return None
+    if "summary" not in job:
+        light = []
+        for text in store.records(job_id):
+            record = json.loads(text)
+            light.append({k: record[k] for k in SUMMARY_FIELDS if k in record})
+        job["summary"] = json.dumps(summary(light))
+        store.save_summary(job_id, job["summary"])
+    return json.loads(job["summary"])
+
+
+def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
+    """The JobInfo of a stored job."""
+    phases = store.phases(job_id)
+    end = float(job.get("finished_at") or time.time())
+    progress = Progress(
+        tasks_queued=queued_tasks(job, phases),
+        tasks_running=len(phases),
+        tasks_done=int(job["tasks_done"]),
+        tasks_requeued=int(job["tasks_requeued"]),
+        boxes_processed=int(job["boxes_processed"]),
+        boxes_found=int(job["boxes_found"]),
+        boxes_classified=int(job["boxes_classified"]),
+        elapsed_seconds=round(end - float(job["created_at"]), 3),
+    )
+    return JobInfo(
+        id=job_id,
+        status=status_of(job, phases),
+        mechanism=job["name"],
+        options=JobOptions.model_validate_json(job["options"]),
+        progress=progress,
+        summary=job_summary(store, job_id, job),
+        error=job.get("error") or None,
+    )
+
+
+def result_stream(store: JobStore, job_id: str, job: dict[str, str]) -> Iterator[str]:
+    """The job's result.json (solver.io.result_document), its boxes streamed from Redis."""
+    model = compile_mechanism(load_mechanism(json.loads(job["mechanism"])))
+    info = job_info(store, job_id, job)
+    stats = {"seconds": info.progress.elapsed_seconds, "service": info.progress.model_dump()}
+    document = result_document(model, [], stats, float(job["sigma"]))
+    document["summary"] = info.summary
+    return _document_chunks(document, store.records(job_id))
+
+
+def _document_chunks(document: dict, boxes: Iterable[str]) -> Iterator[str]:
+    """The document's JSON text in the layout of solver.io.iter_document, one box per line.
+
+    ``boxes`` are records already serialized (as stored), so no record is held in memory.
+    """
+    yield "{"
+    for k, (key, value) in enumerate(document.items()):
+        yield ("," if k else "") + "\n" + json.dumps(key) + ": "
+        if key == "boxes":
+            yield "["
+            for j, text in enumerate(boxes):
+                yield ("," if j else "") + "\n  " + text
+            yield "\n]"
+        else:
+            yield json.dumps(value)
+    yield "\n}\n"

@@ -1,0 +1,1 @@
+"""singmap's RQ workers: task functions, leases and re-queueing, result writing."""

@@ -1,0 +1,50 @@
+"""One task's computation: pave its boxes within a budget, classify the solution boxes."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from service.config import Settings
+from service.store import Outcome
+from solver.io import records_from_boxes
+from solver.paver import Limits
+from solver.pipeline import classify_record
+from worker.context import JobContext
+from worker.lease import Lease
+from worker.records import stored
+
+
+def task_limits(job: dict[str, str], settings: Settings) -> Limits:
+    """The paver limits of a task: the time slice, cut by the job's deadline and box budget."""
+    seconds = settings.task_seconds
+    if job.get("deadline"):
+        seconds = max(0.0, min(seconds, float(job["deadline"]) - time.time()))
+    boxes = None
+    if job.get("max_boxes"):
+        boxes = max(0, int(job["max_boxes"]) - int(job["boxes_processed"]))
+    return Limits(max_boxes=boxes, max_seconds=seconds)
+
+
+def execute(context: JobContext, job: dict[str, str], task: dict[str, str], lease: Lease,
+            settings: Settings) -> Outcome:
+    """Pave the task's boxes, then classify its solution boxes (if the job classifies)."""
+    paver = context.pavers[task["system"]]
+    n_x = paver.system.n_x
+    boxes = np.array(json.loads(task["boxes"]), dtype=float).reshape(-1, 2, n_x)
+    result = paver.run(context.sigma, boxes, task_limits(job, settings))
+    solved = np.array(json.loads(task.get("solutions", "[]")), dtype=float).reshape(-1, 2, n_x)
+    solutions = np.concatenate([solved, result.solutions])
+    records = records_from_boxes(context.model, paver.system, solutions)
+    if context.classify and records:
+        lease.set_phase("classifying")
+        records = [classify_record(context.classifier, context.model, r) for r in records]
+    return Outcome(
+        records=[stored(r) for r in records],
+        frontier=result.frontier.tolist(),
+        system=task["system"],
+        classified=len(records) if context.classify else 0,
+        processed=result.stats.boxes_processed,
+    )
