@@ -3,6 +3,7 @@
 import copy
 import json
 import math
+import pickle
 
 import pytest
 
@@ -128,6 +129,11 @@ def test_bad_input_names_its_field(case):
     assert info.value.field == field, str(info.value)
     assert words in info.value.message
     assert str(info.value) == f"{field}: {info.value.message}"
+
+
+def test_error_pickles():
+    err = pickle.loads(pickle.dumps(MechanismError("variables[2].range", "inverted range")))
+    assert (err.field, err.message) == ("variables[2].range", "inverted range")
 
 
 def test_velocity_without_roles():

@@ -24,6 +24,10 @@ class MechanismError(ValueError):
         self.field = field
         self.message = message
 
+    def __reduce__(self):
+        """Pickle by (field, message), so the error crosses process boundaries intact."""
+        return type(self), (self.field, self.message)
+
 
 class Variable(BaseModel):
     """One coordinate: a real with a finite range, or an angle (full circle or a joint limit).

@@ -156,8 +156,10 @@ def interval_mul(
     alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Elementwise enclosure of ``[alo, ahi] * [blo, bhi]`` (not rounded outward)."""
-    p = np.stack([alo * blo, alo * bhi, ahi * blo, ahi * bhi])
-    return p.min(axis=0), p.max(axis=0)
+    p1, p2, p3, p4 = alo * blo, alo * bhi, ahi * blo, ahi * bhi
+    low = np.minimum(np.minimum(p1, p2), np.minimum(p3, p4))
+    high = np.maximum(np.maximum(p1, p2), np.maximum(p3, p4))
+    return low, high
 
 
 def widen(lo: np.ndarray, hi: np.ndarray, slack: np.ndarray | float = 0.0):
@@ -169,7 +171,8 @@ class PolyArray:
     """Polynomials ``P[e]`` (flattened entries of an array of shape ``shape``), precompiled.
 
     Every term ``t`` is stored as ``coef[t] * prod_f x[fvar[t, f]] ** fpow[t, f]`` and summed
-    into its entry by the 0/1 matrix ``S`` (terms x entries).
+    into its entry by the 0/1 matrix ``S`` (terms x entries).  Missing factors point at a
+    sentinel variable that is always 1 (index -1 of ``x`` extended by a 1).
     """
 
     def __init__(self, polys: Iterable[Poly], shape: tuple[int, ...]):
@@ -183,12 +186,13 @@ class PolyArray:
                 monos.append(m)
         n_f = max((len(m) for m in monos), default=0)
         self.coef = np.array(coefs, dtype=float)
-        self.fvar = np.zeros((len(monos), n_f), dtype=np.intp)
-        self.fpow = np.zeros((len(monos), n_f), dtype=np.intp)
+        self.fvar = np.full((len(monos), n_f), -1, dtype=np.intp)
+        self.fpow = np.ones((len(monos), n_f), dtype=np.intp)
         for t, m in enumerate(monos):
             for f, (var, p) in enumerate(m):
                 self.fvar[t, f] = var
                 self.fpow[t, f] = p
+        self._powered = [np.flatnonzero(self.fpow[:, f] > 1) for f in range(n_f)]
         self.S = np.zeros((len(monos), len(polys)))
         self.S[np.arange(len(monos)), entries] = 1.0
         # Rounding-error factor: a term costs <= n_f powers and products (power: <= 6
@@ -197,27 +201,36 @@ class PolyArray:
         max_pow = self.fpow.sum(axis=1).max(initial=0)
         self._gamma = 4.0 * (max_pow + n_f + per_entry + 2) * EPS
 
+    @staticmethod
+    def _extend(x: np.ndarray) -> np.ndarray:
+        """``x`` with the sentinel 1 appended along the last axis."""
+        x = np.asarray(x, dtype=float)
+        return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
+
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Values at a point ``x`` (or points ``x[..., :]``), shape ``x.shape[:-1] + shape``."""
-        x = np.asarray(x, dtype=float)
+        x = self._extend(x)
         terms = self.coef * np.prod(x[..., self.fvar] ** self.fpow, axis=-1)
         return (terms @ self.S).reshape(x.shape[:-1] + self.shape)
 
+    def _factor(self, lo: np.ndarray, hi: np.ndarray, f: int) -> tuple[np.ndarray, np.ndarray]:
+        """Enclosures of factor ``f`` of every term (powers only where they exceed 1)."""
+        flo, fhi = lo[..., self.fvar[:, f]], hi[..., self.fvar[:, f]]
+        k = self._powered[f]
+        if len(k):
+            flo[..., k], fhi[..., k] = interval_pow(flo[..., k], fhi[..., k], self.fpow[k, f])
+        return flo, fhi
+
     def interval(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Outward-rounded enclosures of every entry over the box ``[lo, hi]`` (or boxes)."""
-        lo = np.asarray(lo, dtype=float)
-        hi = np.asarray(hi, dtype=float)
+        lo, hi = self._extend(lo), self._extend(hi)
         batch = lo.shape[:-1]
-        tlo = np.ones(batch + self.coef.shape)
-        thi = np.ones(batch + self.coef.shape)
+        tlo = thi = np.ones(batch + self.coef.shape)
         for f in range(self.fvar.shape[1]):
-            flo, fhi = interval_pow(lo[..., self.fvar[:, f]], hi[..., self.fvar[:, f]],
-                                    self.fpow[:, f])
-            tlo, thi = interval_mul(tlo, thi, flo, fhi)
-        c = self.coef
-        clo = np.where(c >= 0.0, c * tlo, c * thi)
-        chi = np.where(c >= 0.0, c * thi, c * tlo)
-        elo, ehi = clo @ self.S, chi @ self.S
+            flo, fhi = self._factor(lo, hi, f)
+            tlo, thi = (flo, fhi) if f == 0 else interval_mul(tlo, thi, flo, fhi)
+        a, b = self.coef * tlo, self.coef * thi
+        clo, chi = np.minimum(a, b), np.maximum(a, b)
         magnitude = np.maximum(np.abs(clo), np.abs(chi)) @ self.S
-        elo, ehi = widen(elo, ehi, self._gamma * magnitude + TINY)
+        elo, ehi = widen(clo @ self.S, chi @ self.S, self._gamma * magnitude + TINY)
         return elo.reshape(batch + self.shape), ehi.reshape(batch + self.shape)
