@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+
+NAMES = {"redis_url": "REDIS_URL", "api_token": "SINGMAP_API_TOKEN"}
 
 
-def _env(name: str, default: str) -> str:
-    """An environment variable, or ``default`` when unset or empty."""
-    return os.environ.get(name) or default
+def env_name(field: str) -> str:
+    """The environment variable of a setting: REDIS_URL, SINGMAP_API_TOKEN, else SINGMAP_<FIELD>."""
+    return NAMES.get(field, f"SINGMAP_{field.upper()}")
 
 
 @dataclass(frozen=True)
 class Settings:
-    """Everything the API and the workers read from the environment (names in docs/service.md)."""
+    """Everything the API and the workers read from the environment (listed in docs/service.md)."""
 
     redis_url: str = "redis://127.0.0.1:6379/0"
     api_token: str | None = None
@@ -30,19 +32,15 @@ class Settings:
 
     @classmethod
     def from_env(cls) -> Settings:
-        """Settings from ``REDIS_URL``, ``SINGMAP_API_TOKEN`` and the ``SINGMAP_*`` tuning knobs."""
-        d = cls()
-        return cls(
-            redis_url=_env("REDIS_URL", d.redis_url),
-            api_token=os.environ.get("SINGMAP_API_TOKEN") or None,
-            queue=_env("SINGMAP_QUEUE", d.queue),
-            job_ttl=int(_env("SINGMAP_JOB_TTL", str(d.job_ttl))),
-            task_seconds=float(_env("SINGMAP_TASK_SECONDS", str(d.task_seconds))),
-            lease_seconds=float(_env("SINGMAP_LEASE_SECONDS", str(d.lease_seconds))),
-            job_timeout=int(_env("SINGMAP_JOB_TIMEOUT", str(d.job_timeout))),
-            task_retries=int(_env("SINGMAP_TASK_RETRIES", str(d.task_retries))),
-            max_body_bytes=int(_env("SINGMAP_MAX_BODY_BYTES", str(d.max_body_bytes))),
-            prepave_boxes=int(_env("SINGMAP_PREPAVE_BOXES", str(d.prepave_boxes))),
-            initial_tasks=int(_env("SINGMAP_INITIAL_TASKS", str(d.initial_tasks))),
-            fanout=int(_env("SINGMAP_FANOUT", str(d.fanout))),
-        )
+        """Settings from the environment; unset or empty variables keep their defaults."""
+        values = {}
+        for f in fields(cls):
+            raw = os.environ.get(env_name(f.name))
+            if raw:
+                values[f.name] = raw if f.default is None else type(f.default)(raw)
+        return cls(**values)
+
+    def to_env(self) -> dict[str, str]:
+        """The environment variables that give these settings to another process."""
+        return {env_name(f.name): str(getattr(self, f.name))
+                for f in fields(self) if getattr(self, f.name) is not None}

@@ -1,0 +1,124 @@
+"""Shared fixtures: a private redis-server, real RQ worker subprocesses, the service's app."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from redis import Redis
+from redis.exceptions import ConnectionError as RedisConnectionError
+
+REDIS_START_SECONDS = 10.0
+
+
+def free_port() -> int:
+    """A TCP port that was free a moment ago."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.fixture(scope="session")
+def redis_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """URL of a private redis-server (no persistence) for the whole session, killed at the end."""
+    if shutil.which("redis-server") is None:
+        pytest.skip("redis-server is not installed")
+    port = free_port()
+    workdir = tmp_path_factory.mktemp("redis")
+    server = subprocess.Popen(
+        ["redis-server", "--port", str(port), "--bind", "127.0.0.1", "--save", "",
+         "--appendonly", "no", "--dir", str(workdir)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    url = f"redis://127.0.0.1:{port}/0"
+    try:
+        deadline = time.monotonic() + REDIS_START_SECONDS
+        while True:
+            try:
+                Redis.from_url(url).ping()
+                break
+            except RedisConnectionError:
+                if time.monotonic() > deadline or server.poll() is not None:
+                    raise
+                time.sleep(0.05)
+        yield url
+    finally:
+        server.kill()
+        server.wait()
+
+
+class Fleet:
+    """Real ``python -m worker`` processes (RQ SimpleWorkers), all killed at teardown."""
+
+    def __init__(self, env: dict[str, str], logs: Path):
+        self.env, self.logs = env, logs
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, count: int = 1) -> list[subprocess.Popen]:
+        """Start ``count`` worker processes."""
+        started = []
+        for _ in range(count):
+            log = open(self.logs / f"worker-{len(self.procs)}.log", "w")  # noqa: SIM115
+            proc = subprocess.Popen([sys.executable, "-m", "worker"], env=self.env,
+                                    stdout=log, stderr=subprocess.STDOUT)
+            log.close()
+            self.procs.append(proc)
+            started.append(proc)
+        return started
+
+    def stop(self) -> None:
+        """Kill every worker started here."""
+        for proc in self.procs:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+
+
+@pytest.fixture
+def fleet_factory(tmp_path: Path) -> Iterator:
+    """Build fleets for given service settings; every process is killed at teardown."""
+    fleets: list[Fleet] = []
+
+    def make(settings) -> Fleet:
+        """A fleet whose workers read ``settings`` from their environment."""
+        fleet = Fleet({**os.environ, **settings.to_env()}, tmp_path)
+        fleets.append(fleet)
+        return fleet
+
+    yield make
+    for fleet in fleets:
+        fleet.stop()
+
+
+@pytest.fixture
+def service_settings(redis_url: str):
+    """Service settings for tests on an emptied database: short slices and leases, small fan-out."""
+    from service.config import Settings
+
+    Redis.from_url(redis_url).flushdb()
+    return Settings(redis_url=redis_url, task_seconds=0.3, lease_seconds=1.5, prepave_boxes=8,
+                    initial_tasks=4, fanout=2, job_ttl=3600)
+
+
+@pytest.fixture
+def client(service_settings):
+    """A test client of the app for ``service_settings``."""
+    from fastapi.testclient import TestClient
+
+    from service.app import create_app
+
+    with TestClient(create_app(service_settings)) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def fleet(fleet_factory, service_settings) -> Fleet:
+    """A fleet of workers for ``service_settings`` (none started yet)."""
+    return fleet_factory(service_settings)

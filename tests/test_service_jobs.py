@@ -1,0 +1,124 @@
+"""End-to-end jobs: real Redis, real RQ worker processes; boxes equal the in-process pipeline."""
+
+from __future__ import annotations
+
+from service_support import all_boxes, box_set, mechanism, submit, wait_until
+
+from solver import pipeline
+from solver.model import compile_mechanism, load_mechanism
+
+
+def model_of(name: str):
+    """The compiled model of an example."""
+    return compile_mechanism(load_mechanism(mechanism(name)))
+
+
+def test_classified_job_equals_pipeline(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05)
+    info = wait_until(client, job_id)
+    assert info["status"] == "done", info
+    document = pipeline.classify(model_of("fourbar"), sigma=0.05, processes=1)
+    result = client.get(f"/v1/jobs/{job_id}/result")
+    assert result.status_code == 200
+    served = result.json()
+    assert served.keys() == document.keys()
+    assert box_set(served["boxes"]) == box_set(document["boxes"])
+    assert served["summary"] == document["summary"] == info["summary"]
+    assert (served["mechanism"], served["sigma"]) == (document["mechanism"], document["sigma"])
+
+
+def test_many_tasks_over_two_workers_equal_pipeline(client, fleet):
+    fleet.start(2)
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    info = wait_until(client, job_id)
+    assert info["status"] == "done", info
+    assert info["progress"]["tasks_done"] > 8
+    records, _ = pipeline.solve(model_of("arm2r"), "singular", sigma=0.5, processes=1)
+    assert box_set(all_boxes(client, job_id, limit=37)) == box_set(records)
+    assert info["progress"]["boxes_found"] == len(records)
+
+
+def test_pagination_gives_every_box_once_and_filters(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05)
+    wait_until(client, job_id)
+    everything = all_boxes(client, job_id, limit=1000)
+    paged = all_boxes(client, job_id, limit=1)
+    assert len(everything) > 1
+    assert box_set(paged) == box_set(everything)
+    assert all_boxes(client, job_id, limit=1) == paged, "the order is stable"
+    assert box_set(all_boxes(client, job_id, source="inverse")) == box_set(
+        [b for b in everything if b["source"] == "inverse"])
+    assert all_boxes(client, job_id, source="forward") == [
+        b for b in everything if b["source"] == "forward"]
+    with_class = [b for b in everything if ["RI", "IO"] in b["candidates"]]
+    assert with_class
+    assert box_set(all_boxes(client, job_id, candidate="IO,RI")) == box_set(with_class)
+    assert box_set(all_boxes(client, job_id, confirmed="(RI, IO)", source="inverse")) == box_set(
+        [b for b in with_class if ["RI", "IO"] in b["confirmed"]])
+
+
+def test_unknown_class_filter_is_422(client):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05)
+    response = client.get(f"/v1/jobs/{job_id}/boxes", params={"candidate": "RI,XX"})
+    assert response.status_code == 422
+    assert "not a class" in response.text and "candidate" in response.text
+
+
+def test_max_boxes_truncates(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False, max_boxes=400)
+    info = wait_until(client, job_id)
+    assert info["status"] == "truncated", info
+    boxes = all_boxes(client, job_id)
+    assert 0 < len(boxes) < 244
+    assert len(boxes) == info["progress"]["boxes_found"]
+    assert client.get(f"/v1/jobs/{job_id}/result").json()["summary"]["boxes"] == len(boxes)
+
+
+def test_max_seconds_truncates(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False, max_seconds=1.0)
+    info = wait_until(client, job_id, timeout=30)
+    assert info["status"] == "truncated", info
+    assert info["progress"]["elapsed_seconds"] < 10
+
+
+def test_cancel_stops_the_job(client, fleet):
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    fleet.start(1)
+    wait_until(client, job_id, until=lambda info: info["progress"]["tasks_done"] >= 1)
+    response = client.delete(f"/v1/jobs/{job_id}")
+    assert response.status_code == 200
+    assert response.json()["status"] == "cancelled"
+    assert client.delete(f"/v1/jobs/{job_id}").status_code == 409
+    # every remaining task ends within about one time slice, without work
+    info = wait_until(client, job_id, ended=(), timeout=20,
+                      until=lambda info: info["progress"]["tasks_running"] == 0 and
+                      client.app.state.store.queue.count == 0)
+    assert info["status"] == "cancelled"
+    assert client.get(f"/v1/jobs/{job_id}/result").status_code == 409
+
+
+def test_status_and_listing(client, fleet):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05)
+    info = client.get(f"/v1/jobs/{job_id}").json()
+    assert info["status"] == "queued"
+    assert info["progress"]["tasks_queued"] >= 1 and info["summary"] is None
+    assert client.get(f"/v1/jobs/{job_id}/result").status_code == 409
+    fleet.start(1)
+    wait_until(client, job_id)
+    listed = client.get("/v1/jobs").json()["jobs"]
+    assert [j["id"] for j in listed] == [job_id]
+    assert listed[0]["status"] == "done" and listed[0]["mechanism"] == "fourbar"
+
+
+def test_job_keys_expire(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05)
+    wait_until(client, job_id)
+    redis = client.app.state.store.redis
+    keys = redis.keys(f"singmap:job:{job_id}*")
+    assert len(keys) > 3
+    assert all(0 < redis.ttl(k) <= 3600 for k in keys)

@@ -1,0 +1,81 @@
+"""Lost workers, repeated and failing tasks: the job still ends with exactly its boxes."""
+
+from __future__ import annotations
+
+import json
+import signal
+from functools import cache
+
+from service_support import all_boxes, box_set, mechanism, submit, wait_until
+
+from service.store import BoxRecord, Outcome
+from solver import pipeline
+from solver.model import compile_mechanism, load_mechanism
+from worker.enqueue import enqueue_tasks
+
+
+@cache
+def arm_records() -> list[dict]:
+    """The in-process pipeline's boxes of the 2R arm at sigma 0.5 (solve only)."""
+    model = compile_mechanism(load_mechanism(mechanism("arm2r")))
+    return pipeline.solve(model, "singular", sigma=0.5, processes=1)[0]
+
+
+def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    (victim,) = fleet.start(1)
+    wait_until(client, job_id, until=lambda info: info["progress"]["tasks_done"] >= 3
+               and info["progress"]["tasks_running"] == 1)
+    victim.send_signal(signal.SIGKILL)
+    victim.wait()
+    store = client.app.state.store
+    assert store.phases(job_id), "the killed task still holds its (expiring) lease"
+    fleet.start(1)
+    info = wait_until(client, job_id)
+    assert info["status"] == "done", info
+    assert info["progress"]["tasks_requeued"] >= 1
+    assert box_set(all_boxes(client, job_id, limit=100)) == box_set(arm_records())
+
+
+def test_a_task_run_again_changes_nothing(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05)
+    wait_until(client, job_id)
+    store = client.app.state.store
+    before = all_boxes(client, job_id)
+    task_ids = [k.rsplit(":", 1)[1] for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
+    stale = Outcome(records=[BoxRecord("fake", json.dumps({"source": "inverse"}), ())],
+                    system="inverse")
+    assert not any(store.commit(job_id, task_id, stale) for task_id in task_ids)
+    with store.redis.pipeline() as pipe:
+        enqueue_tasks(store.queue, store.settings, job_id, task_ids, pipe)
+        pipe.execute()
+    wait_until(client, job_id, ended=(),
+               until=lambda _: store.queue.count == 0 and not store.phases(job_id))
+    assert all_boxes(client, job_id) == before
+    info = client.get(f"/v1/jobs/{job_id}").json()
+    assert info["status"] == "done" and info["progress"]["tasks_done"] == len(task_ids)
+
+
+def test_lost_lease_first_commit_wins(client, fleet):
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    store = client.app.state.store
+    assert store.claim(job_id, "inverse.0", "stale-worker") == "running"
+    store.redis.delete(f"singmap:job:{job_id}:lease:inverse.0")  # its heartbeat stopped
+    assert store.reap(job_id) == ["inverse.0"]
+    fleet.start(1)
+    info = wait_until(client, job_id)
+    late = Outcome(records=[BoxRecord("late", json.dumps({"source": "inverse"}), ())],
+                   system="inverse", frontier=[[[0.0], [1.0]]])
+    assert store.commit(job_id, "inverse.0", late) is False
+    assert info["status"] == "done"
+    assert box_set(all_boxes(client, job_id, limit=100)) == box_set(arm_records())
+
+
+def test_a_task_that_keeps_failing_fails_the_job(client, fleet):
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    client.app.state.store.redis.hset(f"singmap:job:{job_id}:task:inverse.0", "boxes", "[[oops")
+    fleet.start(1)
+    info = wait_until(client, job_id)
+    assert info["status"] == "failed"
+    assert "inverse.0" in info["error"] and "JSONDecodeError" in info["error"]
