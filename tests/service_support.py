@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import json
+import socket
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 ENDED = ("done", "failed", "cancelled", "truncated")
+
+
+def free_port() -> int:
+    """A TCP port that was free a moment ago."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
 
 
 def mechanism(name: str) -> dict:
