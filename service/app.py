@@ -65,7 +65,7 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
         context = build_context(body.mechanism, options.sigma, options.classify)
     except MechanismError as err:
         raise mechanism_invalid(err) from None
-    tasks, processed = initial_tasks(context, store.settings, options.max_boxes)
+    tasks, processed, found = initial_tasks(context, store.settings, options.max_boxes)
     job_id = secrets.token_urlsafe(16)
     fields = {
         "name": context.model.mechanism.name,
@@ -74,6 +74,7 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
         "sigma": options.sigma,
         "classify": int(options.classify),
         "boxes_processed": processed,
+        "boxes_found": found,
     }
     if options.max_boxes is not None:
         fields["max_boxes"] = options.max_boxes

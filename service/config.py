@@ -21,7 +21,7 @@ class Settings:
     api_token: str | None = None
     queue: str = "singmap"
     job_ttl: int = 7 * 24 * 3600
-    task_seconds: float = 20.0
+    task_seconds: float = 5.0
     lease_seconds: float = 30.0
     job_timeout: int = 3600
     task_retries: int = 2
@@ -29,6 +29,7 @@ class Settings:
     prepave_boxes: int = 64
     initial_tasks: int = 16
     fanout: int = 4
+    classify_boxes: int = 16
 
     @classmethod
     def from_env(cls) -> Settings:

@@ -50,10 +50,12 @@ return 1
 
 # KEYS: job, task, running, lease, boxes, order, active set.
 # ARGV: task id, job id, JSON {boxes: [[key, record, [index keys]]],
-#       children: [[task key, system, boxes JSON]], found, classified, processed}.
+#       children: [[task key, 1 if it paves open boxes, [field, value, ...]]],
+#       found, classified, processed}.
 # Records a task's boxes and registers its children, once: a second commit of the same task
-# is a no-op.  The pending-task counter moves in the same script, so the job reaches its final
-# status (done, or truncated when a limit dropped open boxes) exactly once.
+# is a no-op.  Once a job limit is reached, children with open boxes are dropped (the job
+# becomes truncated); children that only classify found boxes always run.  The pending-task
+# counter moves in the same script, so the job reaches its final status exactly once.
 # Returns {1, children registered} or {0, 0} for a repeated commit.
 COMMIT = NOW + """
 local job, task, running, lease = KEYS[1], KEYS[2], KEYS[3], KEYS[4]
@@ -81,16 +83,17 @@ if status == 'running' then
   local max_boxes = tonumber(redis.call('HGET', job, 'max_boxes') or '')
   local deadline = tonumber(redis.call('HGET', job, 'deadline') or '')
   local over = (max_boxes and processed >= max_boxes) or (deadline and now() >= deadline)
-  if #c.children > 0 and (over or redis.call('HGET', job, 'truncated') == '1') then
-    redis.call('HSET', job, 'truncated', '1')
-  else
-    for _, ch in ipairs(c.children) do
-      redis.call('HSET', ch[1], 'system', ch[2], 'boxes', ch[3], 'state', 'queued', 'runs', 0)
+  local stop = over or redis.call('HGET', job, 'truncated') == '1'
+  for _, ch in ipairs(c.children) do
+    if stop and ch[2] == 1 then
+      redis.call('HSET', job, 'truncated', '1')
+    else
+      redis.call('HSET', ch[1], unpack(ch[3]))
       redis.call('EXPIREAT', ch[1], expire_at)
       added = added + 1
     end
-    redis.call('HINCRBY', job, 'tasks_total', added)
   end
+  redis.call('HINCRBY', job, 'tasks_total', added)
 end
 redis.call('HINCRBY', job, 'tasks_done', 1)
 local pending = redis.call('HINCRBY', job, 'pending', added - 1)

@@ -49,19 +49,13 @@ class BoxRecord:
 
 @dataclass
 class Outcome:
-    """What a task run produced: its boxes, the open boxes left over, and counters."""
+    """What a task run produced: its box records, the tasks it leaves, and counters."""
 
     records: list[BoxRecord] = field(default_factory=list)
-    frontier: list[list] = field(default_factory=list)
-    system: str = ""
+    children: list[Task] = field(default_factory=list)
+    found: int = 0
     classified: int = 0
     processed: int = 0
-
-
-def chunks(boxes: list, parts: int) -> list[list]:
-    """Deal boxes into at most ``parts`` non-empty lists (neighbours go to different lists)."""
-    n = min(parts, len(boxes))
-    return [boxes[i::n] for i in range(n)]
 
 
 def connect(url: str) -> Redis:
@@ -177,14 +171,13 @@ class JobStore:
     def commit(self, job_id: str, task_id: str, outcome: Outcome) -> bool:
         """Record a task's outcome and enqueue its children, once; False for a repeated commit."""
         keys = JobKeys(job_id)
-        children = [(f"{task_id}.{i}", part)
-                    for i, part in enumerate(chunks(outcome.frontier, self.settings.fanout))]
         blob = json.dumps({
             "boxes": [[r.key, r.record, [keys.index(*i) for i in r.indexes]]
                       for r in outcome.records],
-            "children": [[keys.task(tid), outcome.system, json.dumps(boxes)]
-                         for tid, boxes in children],
-            "found": len(outcome.records),
+            "children": [[keys.task(t.task_id), int(bool(t.boxes)),
+                          [str(x) for kv in t.fields().items() for x in kv]]
+                         for t in outcome.children],
+            "found": outcome.found,
             "classified": outcome.classified,
             "processed": outcome.processed,
         })
@@ -202,7 +195,7 @@ class JobStore:
                         client=pipe,
                     )
                     enqueue_tasks(self.queue, self.settings, job_id,
-                                  [tid for tid, _ in children], pipe)
+                                  [t.task_id for t in outcome.children], pipe)
                     pipe.execute()
                     return True
                 except WatchError:

@@ -97,7 +97,7 @@ def service_settings(redis_url: str):
 
     Redis.from_url(redis_url).flushdb()
     return Settings(redis_url=redis_url, task_seconds=0.3, lease_seconds=1.5, prepave_boxes=8,
-                    initial_tasks=4, fanout=2, job_ttl=3600)
+                    initial_tasks=4, fanout=2, classify_boxes=2, job_ttl=3600)
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ from functools import cache
 
 from service_support import all_boxes, box_set, mechanism, submit, wait_until
 
-from service.store import BoxRecord, Outcome
+from service.store import BoxRecord, Outcome, Task
 from solver import pipeline
 from solver.model import compile_mechanism, load_mechanism
 from worker.enqueue import enqueue_tasks
@@ -44,8 +44,7 @@ def test_a_task_run_again_changes_nothing(client, fleet):
     store = client.app.state.store
     before = all_boxes(client, job_id)
     task_ids = [k.rsplit(":", 1)[1] for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
-    stale = Outcome(records=[BoxRecord("fake", json.dumps({"source": "inverse"}), ())],
-                    system="inverse")
+    stale = Outcome(records=[BoxRecord("fake", json.dumps({"source": "inverse"}), ())])
     assert not any(store.commit(job_id, task_id, stale) for task_id in task_ids)
     with store.redis.pipeline() as pipe:
         enqueue_tasks(store.queue, store.settings, job_id, task_ids, pipe)
@@ -66,7 +65,7 @@ def test_lost_lease_first_commit_wins(client, fleet):
     fleet.start(1)
     info = wait_until(client, job_id)
     late = Outcome(records=[BoxRecord("late", json.dumps({"source": "inverse"}), ())],
-                   system="inverse", frontier=[[[0.0], [1.0]]])
+                   children=[Task("inverse.0.0", "inverse", boxes=[[[0.0], [1.0]]])])
     assert store.commit(job_id, "inverse.0", late) is False
     assert info["status"] == "done"
     assert box_set(all_boxes(client, job_id, limit=100)) == box_set(arm_records())

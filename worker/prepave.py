@@ -3,25 +3,25 @@
 from __future__ import annotations
 
 from service.config import Settings
-from service.store import Task, chunks
+from service.store import Task
 from solver.paver import Limits
 from worker.context import JobContext
+from worker.split import split_work
 
 
 def initial_tasks(context: JobContext, settings: Settings,
-                  max_boxes: int | None) -> tuple[list[Task], int]:
-    """Tasks covering every system's initial box, and the number of boxes the pre-pave processed.
+                  max_boxes: int | None) -> tuple[list[Task], int, int]:
+    """Tasks covering every system's initial box, and the boxes the pre-pave processed and found.
 
-    Solution boxes found by the pre-pave go into one task per system that only classifies them.
+    Solution boxes found by the pre-pave go into tasks that only classify them.
     """
     budget = settings.prepave_boxes if max_boxes is None else min(settings.prepave_boxes, max_boxes)
     tasks: list[Task] = []
-    processed = 0
+    processed = found = 0
     for source, paver in context.pavers.items():
         result = paver.run(context.sigma, None, Limits(max_boxes=budget))
         processed += result.stats.boxes_processed
-        parts = chunks(result.frontier.tolist(), settings.initial_tasks)
-        tasks += [Task(f"{source}.{i}", source, boxes=part) for i, part in enumerate(parts)]
-        if len(result.solutions):
-            tasks.append(Task(f"{source}.s", source, solutions=result.solutions.tolist()))
-    return tasks, processed
+        found += len(result.solutions)
+        tasks += split_work(source, source, result.frontier.tolist(), result.solutions.tolist(),
+                            settings.initial_tasks, settings.classify_boxes)
+    return tasks, processed, found

@@ -15,6 +15,7 @@ from solver.pipeline import classify_record
 from worker.context import JobContext
 from worker.lease import Lease
 from worker.records import stored
+from worker.split import split_work
 
 
 def task_limits(job: dict[str, str], settings: Settings) -> Limits:
@@ -28,23 +29,30 @@ def task_limits(job: dict[str, str], settings: Settings) -> Limits:
     return Limits(max_boxes=boxes, max_seconds=seconds)
 
 
-def execute(context: JobContext, job: dict[str, str], task: dict[str, str], lease: Lease,
-            settings: Settings) -> Outcome:
-    """Pave the task's boxes, then classify its solution boxes (if the job classifies)."""
-    paver = context.pavers[task["system"]]
+def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[str, str],
+            lease: Lease, settings: Settings) -> Outcome:
+    """Pave the task's boxes, then classify up to ``classify_boxes`` solution boxes itself.
+
+    The open frontier and the solution boxes beyond that go back on the queue as new tasks.
+    """
+    system = task["system"]
+    paver = context.pavers[system]
     n_x = paver.system.n_x
     boxes = np.array(json.loads(task["boxes"]), dtype=float).reshape(-1, 2, n_x)
     result = paver.run(context.sigma, boxes, task_limits(job, settings))
-    solved = np.array(json.loads(task.get("solutions", "[]")), dtype=float).reshape(-1, 2, n_x)
+    solved = np.array(json.loads(task["solutions"]), dtype=float).reshape(-1, 2, n_x)
     solutions = np.concatenate([solved, result.solutions])
-    records = records_from_boxes(context.model, paver.system, solutions)
+    own = solutions[: settings.classify_boxes] if context.classify else solutions
+    children = split_work(task_id, system, result.frontier.tolist(),
+                          solutions[len(own):].tolist(), settings.fanout, settings.classify_boxes)
+    records = records_from_boxes(context.model, paver.system, own)
     if context.classify and records:
         lease.set_phase("classifying")
         records = [classify_record(context.classifier, context.model, r) for r in records]
     return Outcome(
         records=[stored(r) for r in records],
-        frontier=result.frontier.tolist(),
-        system=task["system"],
+        children=children,
+        found=len(result.solutions),
         classified=len(records) if context.classify else 0,
         processed=result.stats.boxes_processed,
     )

@@ -33,9 +33,10 @@ def run_task(job_id: str, task_id: str) -> str:
         with Lease(jobs, job_id, task_id, token) as lease:
             job = jobs.job(job_id)
             task = jobs.task(job_id, task_id)
-            outcome = Outcome(system=task["system"])
+            outcome = Outcome()
             if status == "running":
-                outcome = execute(context_for(job_id, job), job, task, lease, jobs.settings)
+                outcome = execute(context_for(job_id, job), job, task_id, task, lease,
+                                  jobs.settings)
             committed = jobs.commit(job_id, task_id, outcome)
     except BaseException:
         jobs.release(job_id, task_id, token)

@@ -1,0 +1,22 @@
+"""How open boxes and solution boxes are dealt into tasks, so the whole fleet shares them."""
+
+from __future__ import annotations
+
+from service.store import Task
+
+
+def chunks(items: list, parts: int) -> list[list]:
+    """Deal items into at most ``parts`` non-empty lists (neighbours go to different lists)."""
+    n = min(parts, len(items))
+    return [items[i::n] for i in range(n)]
+
+
+def split_work(prefix: str, system: str, frontier: list, solutions: list, parts: int,
+               classify_boxes: int) -> list[Task]:
+    """Tasks ``<prefix>.<i>`` paving ``frontier`` in ``parts``, and tasks ``<prefix>.c<j>``
+    classifying ``solutions``, ``classify_boxes`` at a time."""
+    tasks = [Task(f"{prefix}.{i}", system, boxes=part)
+             for i, part in enumerate(chunks(frontier, parts))]
+    tasks += [Task(f"{prefix}.c{j}", system, solutions=solutions[k:k + classify_boxes])
+              for j, k in enumerate(range(0, len(solutions), classify_boxes))]
+    return tasks
