@@ -1,0 +1,105 @@
+"""What ``singmap serve``, ``singmap worker`` and ``singmap submit`` do (solver.cli parses)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import httpx
+
+from solver.progress import Progress
+
+POLL_SECONDS = 1.0
+ENDED = ("done", "failed", "cancelled", "truncated")
+
+
+class ServiceError(OSError):
+    """The service could not be reached, or refused or failed a job (``filename`` is the URL)."""
+
+    def __init__(self, url: str, message: str):
+        super().__init__(None, message, url)
+
+
+def serve(host: str = "127.0.0.1", port: int = 8000) -> None:
+    """Run the API with uvicorn until interrupted (settings from the environment)."""
+    import uvicorn
+
+    uvicorn.run("service.app:app", host=host, port=port)
+
+
+def run_workers(processes: int | None = None, redis_url: str | None = None) -> int:
+    """Run ``processes`` worker processes (default: one per core) against ``redis_url``."""
+    from worker.main import run_pool
+
+    env = dict(os.environ)
+    if redis_url:
+        env["REDIS_URL"] = redis_url
+    return run_pool(processes or os.cpu_count() or 1, env)
+
+
+def submit(path: str | Path, url: str, wait: bool = False, output: str | Path = "result.json",
+           token: str | None = None, options: dict | None = None) -> str:
+    """POST a mechanism file as a job; with ``wait``, poll with a progress bar and write the
+    result document to ``output``. Returns the job id; raises ServiceError on refusal/failure."""
+    mechanism = json.loads(Path(path).read_text())
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    with httpx.Client(base_url=url, headers=headers, timeout=60.0) as http:
+        answer = _call(http, "POST", "/v1/jobs", json={"mechanism": mechanism,
+                                                       "options": options or {}})
+        job_id, location = answer.json()["id"], answer.headers["location"]
+        print(f"singmap: job {job_id} accepted: {url.rstrip('/')}{location}")
+        if not wait:
+            return job_id
+        info = _poll(http, location)
+        if info["status"] not in ("done", "truncated"):
+            raise ServiceError(f"{url.rstrip('/')}{location}",
+                               f"job {info['status']}: {info.get('error') or 'no result'}")
+        with http.stream("GET", f"{location}/result") as result, open(output, "w") as out:
+            _check(result, f"{location}/result")
+            for chunk in result.iter_text():
+                out.write(chunk)
+        print(f"singmap: job {info['status']}: {info['progress']['boxes_found']} boxes, "
+              f"wrote {output}")
+    return job_id
+
+
+def _poll(http: httpx.Client, location: str) -> dict:
+    """Poll a job until it ends, drawing its progress; its last status."""
+    solving = Progress("job", True)
+    while True:
+        info = _call(http, "GET", location).json()
+        p = info["progress"]
+        total = p["boxes_found"] if info["status"] == "classifying" else None
+        done = p["boxes_classified"] if total else p["boxes_processed"]
+        solving.update(done, total, note=f"{info['status']}, {p['boxes_found']} boxes, "
+                                         f"{p['tasks_running']} tasks running")
+        if info["status"] in ENDED:
+            solving.finish(f"{info['status']}, {p['boxes_found']} boxes")
+            return info
+        time.sleep(POLL_SECONDS)
+
+
+def _call(http: httpx.Client, method: str, path: str, **kwargs: object) -> httpx.Response:
+    """One request; ServiceError when the service is unreachable or answers an error."""
+    try:
+        response = http.request(method, path, **kwargs)
+    except httpx.HTTPError as err:
+        raise ServiceError(str(http.base_url), f"cannot reach the service: {err}") from None
+    _check(response, path)
+    return response
+
+
+def _check(response: httpx.Response, path: str) -> None:
+    """Raise ServiceError for an error answer, with the service's own message."""
+    if response.is_success:
+        return
+    response.read()
+    try:
+        detail = response.json().get("detail", response.text)
+    except ValueError:
+        detail = response.text
+    if isinstance(detail, list):
+        detail = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in detail)
+    raise ServiceError(f"{response.request.url}", f"HTTP {response.status_code}: {detail}")
