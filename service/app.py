@@ -80,9 +80,9 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
         fields["max_boxes"] = options.max_boxes
     if options.max_seconds is not None:
         fields["deadline"] = time.time() + options.max_seconds
-    store.create(job_id, fields, tasks)
+    status = store.create(job_id, fields, tasks)
     response.headers["Location"] = f"/v1/jobs/{job_id}"
-    return JobAccepted(id=job_id, status="queued")
+    return JobAccepted(id=job_id, status=status)
 
 
 @router.get("/jobs", response_model=JobList)

@@ -78,8 +78,9 @@ class JobStore:
 
     # jobs
 
-    def create(self, job_id: str, fields: dict[str, str | int | float], tasks: list[Task]) -> None:
-        """Register a job and its first tasks and enqueue them, in one transaction."""
+    def create(self, job_id: str, fields: dict[str, str | int | float], tasks: list[Task]) -> str:
+        """Register a job and its first tasks and enqueue them, in one transaction; returns the
+        job's status (``done`` at once when the pre-pave left no task)."""
         keys = JobKeys(job_id)
         now = time.time()
         expire_at = int(now + self.settings.job_ttl)
@@ -90,7 +91,7 @@ class JobStore:
             "boxes_classified": 0,
             "boxes_processed": 0,
             **fields,
-            "status": "queued",
+            "status": "queued" if tasks else "done",
             "created_at": now,
             "expire_at": expire_at,
             "pending": len(tasks),
@@ -102,10 +103,14 @@ class JobStore:
             for task in tasks:
                 pipe.hset(keys.task(task.task_id), mapping=task.fields())
                 pipe.expireat(keys.task(task.task_id), expire_at)
+            if not tasks:
+                pipe.hset(keys.job, "finished_at", now)
             pipe.zadd(JOBS, {job_id: now})
-            pipe.sadd(ACTIVE, job_id)
+            if tasks:
+                pipe.sadd(ACTIVE, job_id)
             enqueue_tasks(self.queue, self.settings, job_id, [t.task_id for t in tasks], pipe)
             pipe.execute()
+        return record["status"]
 
     def job(self, job_id: str) -> dict[str, str] | None:
         """The job's hash, or None for an unknown (or expired) id."""

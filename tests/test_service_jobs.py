@@ -122,3 +122,17 @@ def test_job_keys_expire(client, fleet):
     keys = redis.keys(f"singmap:job:{job_id}*")
     assert len(keys) > 3
     assert all(0 < redis.ttl(k) <= 3600 for k in keys)
+
+
+def test_job_without_singularities_is_done_at_once(client):
+    identity = {
+        "name": "identity",
+        "variables": [{"name": "x", "kind": "real", "range": [-1, 1], "role": "output"},
+                      {"name": "u", "kind": "real", "range": [-1, 1], "role": "input"}],
+        "equations": ["x = u"],
+    }
+    response = client.post("/v1/jobs", json={"mechanism": identity})
+    assert response.status_code == 202 and response.json()["status"] == "done"
+    job_id = response.json()["id"]
+    assert client.get(f"/v1/jobs/{job_id}").json()["summary"]["boxes"] == 0
+    assert client.get(f"/v1/jobs/{job_id}/result").json()["boxes"] == []
