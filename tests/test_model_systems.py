@@ -185,3 +185,15 @@ def test_symmetry_direction_is_fixed_and_unit():
         d = symmetry_direction(k)
         assert np.linalg.norm(d) == pytest.approx(1.0)
         np.testing.assert_array_equal(d, symmetry_direction(k))
+
+
+def test_empty_kernel_vector_gives_an_infeasible_row():
+    mech = {"variables": [{"name": "x", "kind": "real", "range": [-2, 2], "role": "output"},
+                          {"name": "t", "kind": "angle", "role": "input"}],
+            "equations": ["x = cos(t)"]}
+    model = compile_mechanism(load_mechanism(mech))
+    assert model.cols_P.size == 0
+    system = build_system(model, SystemSpec("T1", (Kernel("xi_p", "L_P", "right"),)))
+    assert len(system.xi_index["xi_p"]) == 0
+    empty = np.all(system.A == 0.0, axis=1)
+    assert np.any(empty & (system.b != 0.0))

@@ -71,7 +71,10 @@ def parse_expression(text: str, symbols: Symbols) -> Poly:
     except (RecursionError, MemoryError, ValueError):
         raise ExprError("expression too complex") from None
     _check_nodes(tree)
-    return _Builder(symbols).poly(tree.body)
+    poly = _Builder(symbols).poly(tree.body)
+    if not all(math.isfinite(c) for c in poly.terms.values()):
+        raise ExprError("a coefficient overflows (is not finite)")
+    return poly
 
 
 def _check_nodes(tree: ast.AST) -> None:

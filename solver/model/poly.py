@@ -70,10 +70,6 @@ class Poly:
         """The constant term."""
         return self.terms.get((), 0.0)
 
-    def variables(self) -> set[int]:
-        """Indices of the variables that occur."""
-        return {v for m in self.terms for v, _ in m}
-
     def __add__(self, other: Poly | float) -> Poly:
         other = _as_poly(other)
         terms = dict(self.terms)
