@@ -1,0 +1,127 @@
+"""Benchmark the service: wall time with K worker processes, against the in-process CLI.
+
+    python bench/bench_service.py examples/planar_2dof.json --sigma 0.05 --processes 1 2
+
+Starts a private redis-server, ``singmap serve`` (uvicorn) and a pool of K workers per run,
+submits the mechanism with ``submit --wait`` and times it up to the written result.json; then
+times ``solver.pipeline.classify`` with K processes on the same input. Prints a Markdown table
+(speed-up against the first K, overhead against the CLI) for docs/benchmarks.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+
+from service.cli_commands import submit
+from service.config import Settings
+from solver import pipeline
+from solver.model import compile_mechanism, load_mechanism
+
+START_SECONDS = 60.0
+
+
+def free_port() -> int:
+    """A TCP port that was free a moment ago."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def spawn(args: list[str], env: dict[str, str]) -> subprocess.Popen:
+    """A subprocess leading its own process group (killed whole at the end)."""
+    return subprocess.Popen(args, env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def wait_for(url: str) -> None:
+    """Wait until ``url`` answers 200."""
+    deadline = time.monotonic() + START_SECONDS
+    while True:
+        with contextlib.suppress(httpx.HTTPError):
+            if httpx.get(url).status_code == 200:
+                return
+        if time.monotonic() > deadline:
+            raise TimeoutError(url)
+        time.sleep(0.1)
+
+
+@contextlib.contextmanager
+def service(processes: int, workdir: Path) -> Iterator[str]:
+    """A private Redis, API and K-process worker pool; yields the API's URL."""
+    redis_port, api_port = free_port(), free_port()
+    env = {**os.environ, **Settings(redis_url=f"redis://127.0.0.1:{redis_port}/0").to_env()}
+    procs = [spawn(["redis-server", "--port", str(redis_port), "--bind", "127.0.0.1",
+                    "--save", "", "--appendonly", "no", "--dir", str(workdir)], env)]
+    try:
+        code = f"from service.cli_commands import serve; serve('127.0.0.1', {api_port})"
+        procs.append(spawn([sys.executable, "-c", code], env))
+        url = f"http://127.0.0.1:{api_port}"
+        wait_for(f"{url}/healthz")
+        code = f"from service.cli_commands import run_workers; run_workers({processes})"
+        procs.append(spawn([sys.executable, "-c", code], env))
+        yield url
+    finally:
+        for proc in reversed(procs):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def time_service(path: Path, sigma: float, processes: int) -> tuple[float, int]:
+    """Seconds from submit to a written result.json, and its number of boxes."""
+    with tempfile.TemporaryDirectory() as tmp, service(processes, Path(tmp)) as url:
+        time.sleep(2.0)  # let the workers import and connect, as a running fleet would be
+        output = Path(tmp) / "result.json"
+        started = time.perf_counter()
+        submit(path, url, wait=True, output=output, options={"sigma": sigma})
+        seconds = time.perf_counter() - started
+        return seconds, len(json.loads(output.read_text())["boxes"])
+
+
+def time_cli(path: Path, sigma: float, processes: int) -> tuple[float, int]:
+    """Seconds of the in-process pipeline (as ``singmap classify``), and its number of boxes."""
+    started = time.perf_counter()
+    model = compile_mechanism(load_mechanism(path))
+    document = pipeline.classify(model, sigma=sigma, processes=processes)
+    return time.perf_counter() - started, len(document["boxes"])
+
+
+def main() -> None:
+    """Run the benchmark and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("mechanism", type=Path)
+    parser.add_argument("--sigma", type=float, default=0.05)
+    parser.add_argument("--processes", type=int, nargs="+", default=[1, 2])
+    args = parser.parse_args()
+    if shutil.which("redis-server") is None:
+        sys.exit("bench_service: redis-server is not on the PATH")
+    print(f"{args.mechanism.name}, sigma {args.sigma}, {os.cpu_count()} cores\n")
+    print("| worker processes | service s | boxes | speed-up | CLI s | service overhead |")
+    print("|---|---|---|---|---|---|")
+    first = None
+    for k in args.processes:
+        seconds, boxes = time_service(args.mechanism, args.sigma, k)
+        cli_seconds, cli_boxes = time_cli(args.mechanism, args.sigma, k)
+        if boxes != cli_boxes:
+            sys.exit(f"bench_service: service gave {boxes} boxes, the CLI {cli_boxes}")
+        first = first or seconds
+        print(f"| {k} | {seconds:.1f} | {boxes} | {first / seconds:.2f}x | {cli_seconds:.1f} | "
+              f"{100 * (seconds - cli_seconds) / cli_seconds:+.1f}% |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
