@@ -64,14 +64,14 @@ class PaveResult:
         return len(self.frontier) == 0
 
 
-def widest(box: np.ndarray, n_y: int) -> int:
-    """Index of the widest y variable of a box (lowest index on ties)."""
-    return int(np.argmax(box[1, :n_y] - box[0, :n_y]))
+def widest(box: np.ndarray, n_split: int) -> int:
+    """Index of the widest of the first ``n_split`` variables of a box (lowest on ties)."""
+    return int(np.argmax(box[1, :n_split] - box[0, :n_split]))
 
 
-def bisect(box: np.ndarray, n_y: int) -> tuple[np.ndarray, np.ndarray]:
-    """Split a box at the midpoint of its widest y variable."""
-    j = widest(box, n_y)
+def bisect(box: np.ndarray, n_split: int) -> tuple[np.ndarray, np.ndarray]:
+    """Split a box at the midpoint of its widest splittable variable."""
+    j = widest(box, n_split)
     mid = 0.5 * (box[0, j] + box[1, j])
     left, right = box.copy(), box.copy()
     left[1, j] = mid
@@ -82,17 +82,20 @@ def bisect(box: np.ndarray, n_y: int) -> tuple[np.ndarray, np.ndarray]:
 class Paver:
     """Solve one system over boxes; keeps the system's contractors (and LP model) for reuse."""
 
-    def __init__(self, system: ExpandedSystem, lp_factor: float = LP_FACTOR):
+    def __init__(self, system: ExpandedSystem, measure: str = "y", lp_factor: float = LP_FACTOR):
+        """``measure`` says which variables are bisected and held against sigma: ``"y"`` all
+        y variables (kernel vectors included), ``"q"`` only the model coordinates."""
         self.system = system
+        self.n_split = {"y": system.n_y, "q": system.n_q}[measure]
         self.propagate = Propagation(system)
         self.linearize = Linearization(system)
         self.lp = LPShrink(system)
         self.lp_factor = lp_factor
 
     def sizes(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Width of the widest y variable of each box."""
-        n_y = self.system.n_y
-        return np.max(hi[..., :n_y] - lo[..., :n_y], axis=-1)
+        """Width of the widest splittable variable of each box."""
+        n = self.n_split
+        return np.max(hi[..., :n] - lo[..., :n], axis=-1)
 
     def _cheap(self, lo: np.ndarray, hi: np.ndarray, sigma: float):
         """Propagation and linearization on a batch, alternated while a box shrinks enough."""
@@ -137,7 +140,6 @@ class Paver:
             limits: Limits = Limits()) -> PaveResult:
         """Pave ``boxes`` (default: the initial box) down to solution boxes narrower than sigma."""
         t0 = time.perf_counter()
-        n_y = self.system.n_y
         stats = PaveStats()
         stack = list(self.system.initial_box[None] if boxes is None else np.asarray(boxes, float))
         stack.reverse()
@@ -164,7 +166,7 @@ class Paver:
                     solutions.append(np.stack(box))
                     continue
                 stats.splits += 1
-                children.extend(bisect(np.stack(box), n_y))
+                children.extend(bisect(np.stack(box), self.n_split))
             stack.extend(reversed(children))
         stats.solutions = len(solutions)
         stats.seconds = time.perf_counter() - t0

@@ -1,13 +1,16 @@
-"""First-order linearization contractor, preconditioned Gauss–Seidel, vectorised over boxes.
+"""First-order linearization contractor: preconditioned Gauss–Seidel, vectorised over boxes.
 
-Around the box midpoint ``m`` (radius ``r``) every definition is linear up to a bounded error:
-``x_k - 2 m_i x_i + m_i**2 = (x_i - m_i)**2`` lies in ``[0, r_i**2]`` and
-``x_k - m_j x_i - m_i x_j + m_i m_j = (x_i - m_i)(x_j - m_j)`` in ``[-r_i r_j, r_i r_j]``.  With the
-linear rows this gives an interval linear system ``M (x - m) in g + E``.  Multiplying it by a
-preconditioner ``P`` (Gauss–Jordan on ``M`` with pivots weighted by the variables' radii) and
-solving each preconditioned row for its variables narrows the box; every step is an interval
-enclosure with outward rounding, so no solution is lost.  On small boxes this is as tight as the
-LP shrink at a small fraction of its cost: it is what lets most boxes be decided without an LP.
+Around the box midpoint ``m`` (radius ``r``) every definition is affine up to a bounded error:
+``x_i**2 = 2 m_i x_i - m_i**2 + e`` with ``e = (x_i - m_i)**2`` in ``[0, r_i**2]``, and
+``x_i x_j = m_j x_i + m_i x_j - m_i m_j + e`` with ``e`` in ``[-r_i r_j, r_i r_j]``.
+Substituting the definitions (in dependency order) expresses every square/product variable as
+an affine form of the *free* variables (those no definition defines: y variables and slacks)
+plus an interval, and turns ``A x = b`` into an interval linear system
+``M (x_F - m_F) in g + [-e, e]``.  Multiplying it by a preconditioner ``P`` (Gauss–Jordan with
+pivots weighted by the variables' radii) and solving each preconditioned row for each of its
+variables narrows the box.  Every step is an interval enclosure with outward rounding, so no
+solution is lost.  On small boxes this is nearly as tight as the LP shrink at a small fraction
+of its cost; it lets most boxes be decided without an LP.
 """
 
 from __future__ import annotations
@@ -20,51 +23,62 @@ EPS = 1e-11
 PIVOT_TOL = 1e-9
 
 
+def _definition_order(system: ExpandedSystem) -> list[tuple[int, int, int]]:
+    """Definitions ``(k, i, j)`` (``j = -1`` for a square) sorted so factors come first."""
+    pending = [(int(k), int(i), -1) for k, i in system.squares]
+    pending += [(int(k), int(i), int(j)) for k, i, j in system.products]
+    defined = {d[0] for d in pending}
+    done: set[int] = set()
+    order: list[tuple[int, int, int]] = []
+    while pending:
+        ready = [d for d in pending if all(f not in defined or f in done for f in d[1:] if f >= 0)]
+        if not ready:
+            raise ValueError("cyclic definitions in the expanded system")
+        order += ready
+        done |= {d[0] for d in ready}
+        pending = [d for d in pending if d[0] not in done]
+    return order
+
+
 class Linearization:
     """Contract many boxes at once with the preconditioned first-order linearization."""
 
     def __init__(self, system: ExpandedSystem):
         self.A = system.A
         self.b = system.b
-        self.squares = system.squares
-        self.products = system.products
-        self.n = system.n_x
-        m, ns, npr = len(system.A), len(system.squares), len(system.products)
-        self.rows = m + ns + npr
-        self.sq_rows = m + np.arange(ns)
-        self.pr_rows = m + ns + np.arange(npr)
+        self.order = _definition_order(system)
+        defined = np.zeros(system.n_x, dtype=bool)
+        defined[[d[0] for d in self.order]] = True
+        self.free = np.nonzero(~defined)[0]
+        self.defined = np.nonzero(defined)[0]
 
-    def _system(self, mid: np.ndarray, rad: np.ndarray):
-        """The linearized system ``M d in g_c + [-e_r, e_r]`` per box (``d = x - mid``)."""
-        k = len(mid)
-        M = np.zeros((k, self.rows, self.n))
-        c = np.zeros((k, self.rows))
-        e_c = np.zeros((k, self.rows))
-        e_r = np.zeros((k, self.rows))
-        m_lin = len(self.A)
-        M[:, :m_lin] = self.A
-        c[:, :m_lin] = self.b
-        if len(self.squares):
-            kk, i = self.squares[:, 0], self.squares[:, 1]
-            rr = self.sq_rows
-            M[:, rr, kk] = 1.0
-            M[:, rr, i] -= 2.0 * mid[:, i]
-            c[:, rr] = -mid[:, i] ** 2
-            e_c[:, rr] = 0.5 * rad[:, i] ** 2
-            e_r[:, rr] = 0.5 * rad[:, i] ** 2
-        if len(self.products):
-            kk, i, j = self.products[:, 0], self.products[:, 1], self.products[:, 2]
-            rr = self.pr_rows
-            M[:, rr, kk] = 1.0
-            M[:, rr, i] -= mid[:, j]
-            M[:, rr, j] -= mid[:, i]
-            c[:, rr] = -mid[:, i] * mid[:, j]
-            e_r[:, rr] = rad[:, i] * rad[:, j]
-        g = c - np.einsum("krn,kn->kr", M, mid)
-        scale = np.abs(c) + np.einsum("krn,kn->kr", np.abs(M), np.abs(mid))
-        return M, g + e_c, e_r + EPS * (1.0 + scale)
+    def _forms(self, mid: np.ndarray, rad: np.ndarray):
+        """Affine forms ``x = t0 + T x_F + [ec - er, ec + er]`` of every variable, per box."""
+        kb, n = mid.shape
+        nf = len(self.free)
+        T = np.zeros((kb, n, nf))
+        T[:, self.free, np.arange(nf)] = 1.0
+        t0 = np.zeros((kb, n))
+        ec = np.zeros((kb, n))
+        er = np.zeros((kb, n))
+        for k, i, j in self.order:
+            if j < 0:
+                mi, ri = mid[:, i : i + 1], rad[:, i]
+                T[:, k] = 2.0 * mi * T[:, i]
+                t0[:, k] = 2.0 * mi[:, 0] * t0[:, i] - mi[:, 0] ** 2
+                ec[:, k] = 2.0 * mi[:, 0] * ec[:, i] + 0.5 * ri**2
+                er[:, k] = 2.0 * np.abs(mi[:, 0]) * er[:, i] + 0.5 * ri**2
+            else:
+                mi, mj = mid[:, i], mid[:, j]
+                T[:, k] = mj[:, None] * T[:, i] + mi[:, None] * T[:, j]
+                t0[:, k] = mj * t0[:, i] + mi * t0[:, j] - mi * mj
+                ec[:, k] = mj * ec[:, i] + mi * ec[:, j]
+                er[:, k] = (np.abs(mj) * er[:, i] + np.abs(mi) * er[:, j]
+                            + rad[:, i] * rad[:, j])
+        return T, t0, ec, er
 
-    def _preconditioner(self, M: np.ndarray, rad: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _preconditioner(M: np.ndarray, rad: np.ndarray) -> np.ndarray:
         """Gauss–Jordan row operations ``P`` that make ``P M`` unit on a set of pivot columns."""
         k, R, n = M.shape
         W = M * rad[:, None, :]
@@ -75,8 +89,7 @@ class Linearization:
         tol = PIVOT_TOL * (1.0 + np.abs(W).max(axis=(1, 2)))
         for _ in range(min(R, n)):
             score = np.abs(W) * free_r[:, :, None] * free_c[:, None, :]
-            flat = score.reshape(k, -1).argmax(axis=1)
-            pr, pc = np.divmod(flat, n)
+            pr, pc = np.divmod(score.reshape(k, -1).argmax(axis=1), n)
             piv = W[ar, pr, pc]
             live = np.abs(piv) > tol
             if not live.any():
@@ -96,30 +109,53 @@ class Linearization:
         """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones."""
         mid = 0.5 * (lo + hi)
         rad = 0.5 * (hi - lo)
-        M, g, e = self._system(mid, rad)
-        P = self._preconditioner(M, rad)
+        F = self.free
+        T, t0, ec, er = self._forms(mid, rad)
+        big = np.maximum(np.abs(lo), np.abs(hi))
+        er += EPS * (1.0 + np.abs(t0) + np.abs(ec) + np.einsum("knf,kf->kn", np.abs(T), big[:, F]))
+        if len(self.A):
+            lo, hi, empty = self._gauss_seidel(lo, hi, mid, rad, T, t0, ec, er)
+        else:
+            lo, hi, empty = lo.copy(), hi.copy(), np.zeros(len(lo), dtype=bool)
+        # The affine forms also enclose the defined variables over the narrowed free box.
+        D = self.defined
+        f_mid, f_rad = 0.5 * (lo[:, F] + hi[:, F]), 0.5 * (hi[:, F] - lo[:, F])
+        TD = T[:, D]
+        c = t0[:, D] + ec[:, D] + np.einsum("knf,kf->kn", TD, f_mid)
+        w = er[:, D] + np.einsum("knf,kf->kn", np.abs(TD), f_rad)
+        w = w * (1.0 + EPS) + EPS * (1.0 + np.abs(c))
+        lo[:, D] = np.maximum(lo[:, D], c - w)
+        hi[:, D] = np.minimum(hi[:, D], c + w)
+        return lo, hi, empty | np.any(lo > hi, axis=1)
+
+    def _gauss_seidel(self, lo, hi, mid, rad, T, t0, ec, er):
+        """Narrow the free variables with the preconditioned linear rows."""
+        F = self.free
+        A = self.A
+        M = np.einsum("rn,knf->krf", A, T)
+        c = self.b[None] - (t0 + ec) @ A.T
+        e = er @ np.abs(A.T)
+        g = c - np.einsum("krf,kf->kr", M, mid[:, F])
+        e += EPS * (1.0 + np.abs(c) + np.einsum("krf,kf->kr", np.abs(M), np.abs(mid[:, F])))
+        P = self._preconditioner(M, rad[:, F])
         G = np.einsum("kij,kjn->kin", P, M)
         absP = np.abs(P)
         q_c = np.einsum("kij,kj->ki", P, g)
-        q_r = np.einsum("kij,kj->ki", absP, e)
-        mag = np.abs(g) + np.einsum("krn,kn->kr", np.abs(M), rad)
-        q_r += EPS * (1.0 + np.einsum("kij,kj->ki", absP, mag))
-        # Row i: sum_j G_ij d_j in [q_c - q_r, q_c + q_r], d_j in [-rad_j, rad_j].
-        t = np.abs(G) * rad[:, None, :]
+        mag = np.abs(g) + np.einsum("krn,kn->kr", np.abs(M), rad[:, F])
+        q_r = np.einsum("kij,kj->ki", absP, e) + EPS * (1.0 + np.einsum("kij,kj->ki", absP, mag))
+        # Row i: sum_j G_ij d_j in [q_c - q_r, q_c + q_r] with d_j = x_j - mid_j in [-rad_j, rad_j].
+        t = np.abs(G) * rad[:, None, F]
         total = t.sum(axis=2)
-        rest = total[:, :, None] - t
-        slack = (q_r[:, :, None] + rest) * (1.0 + EPS) + EPS
+        slack = (q_r[:, :, None] + total[:, :, None] - t) * (1.0 + EPS) + EPS
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / G
-            c = q_c[:, :, None] * inv
-            w = slack * np.abs(inv)
             usable = np.abs(G) > PIVOT_TOL
-            d_lo = np.where(usable, c - w, -np.inf).max(axis=1)
-            d_hi = np.where(usable, c + w, np.inf).min(axis=1)
-        pad = EPS * (1.0 + np.abs(mid))
-        new_lo = np.maximum(lo, mid + d_lo - pad)
-        new_hi = np.minimum(hi, mid + d_hi + pad)
-        empty = np.any(new_lo > new_hi, axis=1) | np.any(
-            np.abs(q_c) > q_r + total + EPS * (1.0 + np.abs(q_c)), axis=1
-        )
-        return new_lo, new_hi, empty
+            centre = q_c[:, :, None] / G
+            width = slack / np.abs(G)
+            d_lo = np.where(usable, centre - width, -np.inf).max(axis=1)
+            d_hi = np.where(usable, centre + width, np.inf).min(axis=1)
+        lo, hi = lo.copy(), hi.copy()
+        pad = EPS * (1.0 + np.abs(mid[:, F]))
+        lo[:, F] = np.maximum(lo[:, F], mid[:, F] + d_lo - pad)
+        hi[:, F] = np.minimum(hi[:, F], mid[:, F] + d_hi + pad)
+        empty = np.any(np.abs(q_c) > q_r + total + EPS * (1.0 + np.abs(q_c)), axis=1)
+        return lo, hi, empty
