@@ -23,11 +23,13 @@ def solve_config(model: Model, seed: int, extra=None) -> np.ndarray:
     free = lo < hi
 
     def full(w):
+        """User values with the free ones set to w."""
         u = lo.copy()
         u[free] = w
         return u
 
     def f(w):
+        """Loop residuals (and extra) at free values w."""
         u = full(w)
         r = model.phi_at(model.q_of(u))[: model.N]
         return r if extra is None else np.append(r, extra(u))

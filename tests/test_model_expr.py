@@ -48,7 +48,8 @@ def test_equation_is_lhs_minus_rhs():
 
 @pytest.mark.parametrize("text", ["t", "cos(x)", "cos(t, t1)", "cos()", "abs(x)", "x**7",
                                   "cos(7*t)", "x @ y", "x // 2", "x % 2", "1e999 * x",
-                                  "(-1)**0.5 * x", "1e200 * 1e200 * x", "True * x", "[x]", "x; y"])
+                                  "(-1)**0.5 * x", "1e200 * 1e200 * x",
+                                  "((x + 1)**6)**3", "cos(6*t)**3", "True * x", "[x]", "x; y"])
 def test_rejected(text):
     with pytest.raises(ExprError):
         parse_expression(text, SYMBOLS)

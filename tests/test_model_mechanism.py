@@ -22,6 +22,7 @@ def planar() -> dict:
 def set_eq(i: int, text: str):
     """A mutation replacing equation i."""
     def mutate(d):
+        """Set the equation."""
         d["equations"][i] = text
     return mutate
 
@@ -29,6 +30,7 @@ def set_eq(i: int, text: str):
 def set_var(i: int, **fields):
     """A mutation updating (or, with value None, deleting) fields of variable i."""
     def mutate(d):
+        """Update the variable."""
         for key, value in fields.items():
             if value is None:
                 d["variables"][i].pop(key, None)
@@ -40,6 +42,7 @@ def set_var(i: int, **fields):
 def set_top(key: str, value):
     """A mutation setting a top-level field."""
     def mutate(d):
+        """Set the field."""
         d[key] = value
     return mutate
 

@@ -46,6 +46,7 @@ def test_singular_configuration_solves_the_system(spec, block):
     model = example("planar_2dof")
 
     def det(u):
+        """det of the block at user values u."""
         return np.linalg.det(model.submatrix(block, model.L_at(model.q_of(u))))
 
     u = solve_config(model, 0, extra=det)

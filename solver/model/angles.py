@@ -68,6 +68,7 @@ def arc_interval(c_lo: float, c_hi: float, s_lo: float, s_hi: float) -> tuple[fl
 def arc_box(lo: float, hi: float) -> tuple[float, float, float, float]:
     """Bounding box ``(c_lo, c_hi, s_lo, s_hi)`` of the arc of angles ``[lo, hi]``, padded."""
     def contains(t: float) -> bool:
+        """Whether the arc holds the angle t (any representative)."""
         return any(lo <= t + k * TWO_PI <= hi for k in (-1, 0, 1))
 
     cs = [math.cos(lo), math.cos(hi)]

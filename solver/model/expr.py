@@ -23,6 +23,7 @@ MAX_DEPTH = 32
 MAX_LEAVES = 400
 MAX_TERMS = 2000
 MAX_POWER = 6
+MAX_DEGREE = 12
 
 FUNCTIONS = ("cos", "sin")
 RESERVED = frozenset(FUNCTIONS) | {"pi"} | frozenset(keyword.kwlist)
@@ -74,6 +75,8 @@ def parse_expression(text: str, symbols: Symbols) -> Poly:
     poly = _Builder(symbols).poly(tree.body)
     if not all(math.isfinite(c) for c in poly.terms.values()):
         raise ExprError("a coefficient overflows (is not finite)")
+    if poly.degree > MAX_DEGREE:
+        raise ExprError(f"degree {poly.degree} too high (at most {MAX_DEGREE})")
     return poly
 
 
@@ -156,6 +159,7 @@ class _Builder:
     """Turns a checked AST into a polynomial."""
 
     def __init__(self, symbols: Symbols):
+        """A builder over the coordinates of ``symbols``."""
         self.symbols = symbols
 
     def poly(self, node: ast.expr) -> Poly:

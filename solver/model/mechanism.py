@@ -20,6 +20,7 @@ class MechanismError(ValueError):
     """A user error in a mechanism: ``field`` is its path, ``message`` says what is wrong."""
 
     def __init__(self, field: str, message: str):
+        """An error in ``field`` saying ``message``."""
         super().__init__(f"{field}: {message}")
         self.field = field
         self.message = message

@@ -37,6 +37,7 @@ class Poly:
     __slots__ = ("terms",)
 
     def __init__(self, terms: Mapping[Monomial, float] | None = None):
+        """A polynomial from ``{monomial: coefficient}``."""
         self.terms: dict[Monomial, float] = {
             m: float(c) for m, c in (terms or {}).items() if c != 0.0
         }
@@ -52,9 +53,11 @@ class Poly:
         return cls({((index, 1),): 1.0})
 
     def __len__(self) -> int:
+        """Number of terms."""
         return len(self.terms)
 
     def __repr__(self) -> str:
+        """The terms, for debugging."""
         return f"Poly({self.terms!r})"
 
     @property
@@ -71,6 +74,7 @@ class Poly:
         return self.terms.get((), 0.0)
 
     def __add__(self, other: Poly | float) -> Poly:
+        """Sum."""
         other = _as_poly(other)
         terms = dict(self.terms)
         for m, c in other.terms.items():
@@ -80,15 +84,19 @@ class Poly:
     __radd__ = __add__
 
     def __neg__(self) -> Poly:
+        """Negation."""
         return Poly({m: -c for m, c in self.terms.items()})
 
     def __sub__(self, other: Poly | float) -> Poly:
+        """Difference."""
         return self + (-_as_poly(other))
 
     def __rsub__(self, other: float) -> Poly:
+        """Difference with a number on the left."""
         return _as_poly(other) - self
 
     def __mul__(self, other: Poly | float) -> Poly:
+        """Product (expanded)."""
         other = _as_poly(other)
         terms: dict[Monomial, float] = {}
         for ma, ca in self.terms.items():
@@ -100,6 +108,7 @@ class Poly:
     __rmul__ = __mul__
 
     def __pow__(self, k: int) -> Poly:
+        """Power with a non-negative integer exponent."""
         result = Poly.const(1.0)
         for _ in range(k):
             result = result * self
@@ -172,6 +181,7 @@ class PolyArray:
     """
 
     def __init__(self, polys: Iterable[Poly], shape: tuple[int, ...]):
+        """Precompile ``polys`` (row-major entries of an array of ``shape``)."""
         polys = list(polys)
         self.shape = tuple(shape)
         entries, coefs, monos = [], [], []

@@ -59,6 +59,7 @@ class _Variables:
     """Variables with bounds, and the product/square variables created on demand."""
 
     def __init__(self, names: list[str], lo: np.ndarray, hi: np.ndarray):
+        """The given variables; products are appended."""
         self.names = list(names)
         self.lo = list(lo)
         self.hi = list(hi)
