@@ -1,0 +1,55 @@
+"""Weyl certificates: proofs that a matrix keeps full rank over a whole box (THEORY.md §6).
+
+For ``q`` in a box with centre ``q0``, ``sigma_d(M(q)) >= sigma_d(M(q0)) - ||M(q) - M(q0)||_2``
+(Weyl), and ``||M(q) - M(q0)||_2`` is at most the Frobenius norm of the entrywise bound
+``max(|hi - M(q0)|, |M(q0) - lo|)`` of the interval enclosure ``[lo, hi]`` of ``M`` over the box.
+If the bound is positive for the ``d``-th singular value, where ``d`` is the number of columns
+(right kernel) or of rows (left kernel), the kernel is ``{0}`` everywhere in the box and any test
+with that kernel condition is empty.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+MATRICES = ("L", "L_I", "L_O", "L_P")
+SIDES = ("left", "right")
+RELATIVE_MARGIN = 1e-9
+
+
+def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> float:
+    """A lower bound, over the box, of the singular value whose vanishing opens the kernel.
+
+    Positive means the ``side`` kernel of every matrix in ``[lo, hi]`` is trivial.  The bound
+    is lowered by ``RELATIVE_MARGIN * ||M0||`` to cover the rounding of the SVD.
+    """
+    d = M0.shape[1] if side == "right" else M0.shape[0]
+    if d == 0:
+        return np.inf
+    if d > min(M0.shape):
+        return -np.inf
+    sv = np.linalg.svd(M0, compute_uv=False)
+    perturbation = np.linalg.norm(np.maximum(hi - M0, M0 - lo))
+    return float(sv[d - 1] - perturbation - RELATIVE_MARGIN * max(1.0, sv[0]))
+
+
+def box_margins(model, q_lo: np.ndarray, q_hi: np.ndarray) -> dict[tuple[str, str], float]:
+    """Weyl margins of ``L, L_I, L_O, L_P`` (each kernel side) over a box of coordinates."""
+    q0 = 0.5 * (np.asarray(q_lo, float) + np.asarray(q_hi, float))
+    L0 = model.L_at(q0)
+    L_lo, L_hi = model.L_interval(q_lo, q_hi)
+    return {
+        (name, side): weyl_margin(
+            model.submatrix(name, L0),
+            model.submatrix(name, L_lo),
+            model.submatrix(name, L_hi),
+            side,
+        )
+        for name in MATRICES
+        for side in SIDES
+    }
+
+
+def certified_empty(kernels, margins: dict[tuple[str, str], float]) -> bool:
+    """Whether some kernel condition of a test is proved unsatisfiable on the box."""
+    return any(margins[(k.matrix, k.side)] > 0 for k in kernels)

@@ -1,0 +1,161 @@
+"""Points that show a test non-empty, and witnesses: configurations with their class by SVD.
+
+Newton here is Gauss-Newton with minimal-norm least-squares steps on an ``ExpandedSystem``'s
+``residual``/``jacobian``; from a start near the solution set it lands on a nearby solution.
+Finding a point only ever shows "non-empty" (THEORY.md §3), so nothing here needs to be complete.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from solver.classes import Class, class_of_matrix
+from solver.model import lift
+from solver.system import ExpandedSystem
+
+RESIDUAL_TOL = 1e-9
+BOX_TOL = 1e-9
+RANK_TOL = 1e-7
+ITERATIONS = 40
+
+
+def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
+    """Minimal-norm Gauss-Newton iterations on the system's equations from ``x``."""
+    x = x.copy()
+    for _ in range(iterations):
+        F = system.residual(x)
+        if np.max(np.abs(F), initial=0.0) < 1e-14:
+            break
+        step = np.linalg.lstsq(system.jacobian(x), -F, rcond=None)[0]
+        x += step
+        if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
+            break
+    return x
+
+
+def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
+    """Whether ``x`` satisfies the system to ``RESIDUAL_TOL`` and lies in ``box`` to ``BOX_TOL``."""
+    if not np.all(np.isfinite(x)):
+        return False
+    inside = np.all(x >= box[0] - BOX_TOL) and np.all(x <= box[1] + BOX_TOL)
+    return bool(inside and np.max(np.abs(system.residual(x)), initial=0.0) < RESIDUAL_TOL)
+
+
+def polish(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray | None:
+    """A solution in ``box`` reached by Newton from ``x``, trying every sign of the xi blocks
+    (the kernel equations are homogeneous in each xi; only a symmetry-breaking inequality
+    tells the signs apart)."""
+    x = gauss_newton(system, lift(system, x[: system.n_y]))
+    if solves(system, box, x):
+        return x
+    if np.max(np.abs(system.residual(x)), initial=0.0) >= RESIDUAL_TOL:
+        return None
+    blocks = list(system.xi_index.values())
+    for r in range(1, len(blocks) + 1):
+        for flipped in itertools.combinations(blocks, r):
+            y = x.copy()
+            for idx in flipped:
+                y[idx] = -y[idx]
+            y = gauss_newton(system, lift(system, y[: system.n_y]), iterations=5)
+            if solves(system, box, y):
+                return y
+    return None
+
+
+def kernel_positions(model, kernel, other) -> tuple[np.ndarray, np.ndarray]:
+    """Positions in ``kernel``'s and ``other``'s vectors paired by ``Orthogonal(kernel, other)``
+    (a right kernel of ``L_P`` sits at the passive columns of the other matrix)."""
+    if kernel.side == "left":
+        return np.arange(model.N), np.arange(model.N)
+    mine, theirs = model.column_indices(kernel.matrix), model.column_indices(other.matrix)
+    at_mine = np.flatnonzero(np.isin(mine, theirs))
+    at_theirs = np.array([np.flatnonzero(theirs == mine[i])[0] for i in at_mine], int)
+    return at_mine, at_theirs
+
+
+def smallest_direction(K: np.ndarray, constraints: list[np.ndarray]) -> np.ndarray:
+    """The unit vector ``v`` orthogonal to ``constraints`` that minimizes ``|K v|``."""
+    k = K.shape[1]
+    if constraints:
+        C = np.array(constraints)
+        Q = np.linalg.svd(C, full_matrices=True)[2][np.linalg.matrix_rank(C) :].T
+    else:
+        Q = np.eye(k)
+    if Q.shape[1] == 0:
+        return np.zeros(k)
+    v = np.linalg.svd(K @ Q, full_matrices=True)[2][-1]
+    return Q @ v
+
+
+def start_point(model, system: ExpandedSystem, spec, q: np.ndarray) -> np.ndarray:
+    """A start for Newton on a test system: ``q``, each xi the direction of its matrix closest to
+    a kernel vector (orthogonal to its already chosen partners), auxiliaries evaluated."""
+    L = model.L_at(q)
+    x = np.zeros(system.n_y)
+    x[: system.n_q] = q
+    kernels = {k.name: k for k in spec.kernels}
+    chosen: dict[str, np.ndarray] = {}
+    order = sorted(
+        spec.kernels,
+        key=lambda k: (len(system.xi_index[k.name]), -len(model.column_indices(k.matrix))),
+    )
+    for kernel in order:
+        M = model.submatrix(kernel.matrix, L)
+        K = M.T if kernel.side == "left" else M
+        constraints = []
+        for pair in spec.orthogonal:
+            other = {pair.a: pair.b, pair.b: pair.a}.get(kernel.name)
+            if other in chosen:
+                mine, theirs = kernel_positions(model, kernel, kernels[other])
+                row = np.zeros(K.shape[1])
+                row[mine] = chosen[other][theirs]
+                constraints.append(row)
+        chosen[kernel.name] = smallest_direction(K, constraints)
+        x[system.xi_index[kernel.name]] = chosen[kernel.name]
+    return lift(system, x[: system.n_y])
+
+
+def box_starts(q_lo: np.ndarray, q_hi: np.ndarray, count: int) -> list[np.ndarray]:
+    """The box centre, then ``count - 1`` fixed pseudo-random points of the box."""
+    rng = np.random.default_rng(0)
+    centre = 0.5 * (q_lo + q_hi)
+    return [centre] + [q_lo + rng.random(len(q_lo)) * (q_hi - q_lo) for _ in range(count - 1)]
+
+
+def project(config: ExpandedSystem, q: np.ndarray) -> np.ndarray:
+    """A configuration near ``q``: Newton on ``Phi = 0`` alone (``q`` itself if that fails)."""
+    x = gauss_newton(config, lift(config, q))
+    ok = np.max(np.abs(config.residual(x)), initial=0.0) < RESIDUAL_TOL
+    return x[: config.n_q] if ok else q
+
+
+def find_point(
+    model,
+    config: ExpandedSystem,
+    system: ExpandedSystem,
+    spec,
+    box: np.ndarray,
+    starts: list[np.ndarray],
+) -> np.ndarray | None:
+    """A solution of a test system inside ``box`` found by Newton from the given q starts, each
+    first projected onto the configuration space so that the xi start fits its matrices."""
+    for q in starts:
+        x = polish(system, box, start_point(model, system, spec, project(config, q)))
+        if x is not None:
+            return x
+    return None
+
+
+def witness(model, q: np.ndarray, tol: float = RANK_TOL) -> tuple[Class, dict]:
+    """The class of configuration ``q`` by numerical ranks, and its witness record."""
+    cls, report = class_of_matrix(model.L_at(q), model.cols_I, model.cols_O, model.cols_P, tol)
+    record = {
+        "class": list(cls),
+        "residual": float(np.max(np.abs(model.phi_at(q)), initial=0.0)),
+        "q": {name: float(v) for name, v in zip(model.qnames, q, strict=True)},
+        "singular_values": report["singular_values"],
+        "gap": report["gap"],
+    }
+    return cls, record
