@@ -150,3 +150,16 @@ def test_joint_limits_bound_cos_sin_and_add_a_chord():
         assert np.all(slack < 0.0)
     assert model.q_lo[model.limits[1].c] == -1.0
     assert model.q_hi[model.limits[1].c] == pytest.approx(math.cos(2.5), abs=1e-11)
+
+
+def test_angle_range_at_pi_is_the_full_circle():
+    d = json.load(open("examples/fourbar.json"))
+    d["variables"][0]["range"] = [-3.14159265359, 3.14159265359]
+    model = compile_mechanism(load_mechanism(d))
+    assert model.mechanism.variables[0].bounds == (-math.pi, math.pi)
+    assert not model.limits and model.q_lo[0] == -1.0 and model.q_hi[1] == 1.0
+
+
+def test_unknown_matrix_name():
+    with pytest.raises(ValueError, match="unknown matrix"):
+        example("fourbar").column_indices("L_X")

@@ -79,9 +79,11 @@ class Model:
 
     def column_indices(self, name: str) -> np.ndarray:
         """Indices into ``columns`` of the columns kept by ``"L" | "L_I" | "L_O" | "L_P"``."""
-        if name == "L":
-            return np.arange(len(self.columns))
-        return {"L_I": self.cols_I, "L_O": self.cols_O, "L_P": self.cols_P}[name]
+        blocks = {"L": np.arange(len(self.columns)), "L_I": self.cols_I, "L_O": self.cols_O,
+                  "L_P": self.cols_P}
+        if name not in blocks:
+            raise ValueError(f"unknown matrix {name!r} (one of {sorted(blocks)})")
+        return blocks[name]
 
     def submatrix(self, name: str, L: np.ndarray) -> np.ndarray:
         """The columns of ``name`` taken from L (numeric, interval bound or ``L_poly``)."""
