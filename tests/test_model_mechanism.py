@@ -5,6 +5,7 @@ import json
 import math
 import pickle
 
+import numpy as np
 import pytest
 
 from solver.model import MechanismError, compile_mechanism, load_mechanism
@@ -202,3 +203,20 @@ def test_fixed_value():
     assert model.q_lo[c] < math.cos(0.5) < model.q_hi[c] < model.q_lo[c] + 1e-11
     assert model.q_lo[s] < math.sin(0.5) < model.q_hi[s] < model.q_lo[s] + 1e-11
     assert not model.limits
+
+
+def test_random_text_gives_a_mechanism_or_a_mechanism_error():
+    rng = np.random.default_rng(0)
+    tokens = ["x", "y", "tA", "tB", "cos(", "sin(", "(", ")", "+", "-", "*", "/", "**", "=",
+              "2", "0.5", "pi", "1e308", "7", ",", "[", "lambda", ".", "'", "@", " "]
+    outcomes = set()
+    for _ in range(400):
+        d = planar()
+        d["equations"][0] = "".join(rng.choice(tokens, rng.integers(1, 15)))
+        try:
+            load_mechanism(d)
+            outcomes.add("ok")
+        except MechanismError as err:
+            assert err.field == "equations[0]"
+            outcomes.add("error")
+    assert outcomes == {"ok", "error"}
