@@ -23,11 +23,17 @@ class Propagation:
     """Contract many boxes at once with the linear rows and the square/product definitions."""
 
     def __init__(self, system: ExpandedSystem, max_rounds: int = 12, ratio: float = 0.02):
-        self.A = system.A
-        self.b = system.b
-        self.nz = system.A != 0
+        rows, cols = np.nonzero(system.A)
+        self.rows, self.cols, self.vals = rows, cols, system.A[rows, cols]
+        self.b_nz = system.b[rows]
+        self.row_sum = np.zeros((len(rows), system.A.shape[0]))
+        self.row_sum[np.arange(len(rows)), rows] = 1.0
+        self.lin_scatter = _Scatter(cols)
         self.squares = system.squares
         self.products = system.products
+        if len(system.products):
+            self.div_scatter = _Scatter(np.concatenate([system.products[:, 1],
+                                                        system.products[:, 2]]))
         self.max_rounds = max_rounds
         self.ratio = ratio
 
@@ -58,24 +64,18 @@ class Propagation:
 
     def _linear(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Narrow every variable with every linear row ``sum_j a_j x_j = b``."""
-        if not len(self.A):
+        if not len(self.vals):
             return
-        A = self.A[None, :, :]
-        p, q = A * lo[:, None, :], A * hi[:, None, :]
+        a = self.vals
+        p, q = a * lo[:, self.cols], a * hi[:, self.cols]
         t_lo, t_hi = np.minimum(p, q), np.maximum(p, q)
-        s_lo, s_hi = t_lo.sum(axis=2), t_hi.sum(axis=2)
-        mag = np.abs(t_lo).sum(axis=2) + np.abs(t_hi).sum(axis=2)
-        rest_lo = s_lo[:, :, None] - t_lo
-        rest_hi = s_hi[:, :, None] - t_hi
-        r_lo, r_hi = _outward(self.b[None, :, None] - rest_hi, self.b[None, :, None] - rest_lo,
-                              mag[:, :, None])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u, v = r_lo / A, r_hi / A
-        c_lo = np.where(self.nz[None], np.minimum(u, v), -np.inf)
-        c_hi = np.where(self.nz[None], np.maximum(u, v), np.inf)
-        c_lo, c_hi = _outward(c_lo.max(axis=1), c_hi.min(axis=1))
-        np.maximum(lo, c_lo, out=lo)
-        np.minimum(hi, c_hi, out=hi)
+        s_lo, s_hi = t_lo @ self.row_sum, t_hi @ self.row_sum
+        mag = (np.abs(t_lo) + np.abs(t_hi)) @ self.row_sum
+        rest_lo = s_lo[:, self.rows] - t_lo
+        rest_hi = s_hi[:, self.rows] - t_hi
+        r_lo, r_hi = _outward(self.b_nz - rest_hi, self.b_nz - rest_lo, mag[:, self.rows])
+        u, v = r_lo / a, r_hi / a
+        self.lin_scatter.narrow(lo, hi, *_outward(np.minimum(u, v), np.maximum(u, v)))
 
     def _squares(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Narrow both sides of every ``x_k = x_i**2``."""
@@ -105,16 +105,34 @@ class Propagation:
         p_lo, p_hi = _outward(*_mul(lo[:, i], hi[:, i], lo[:, j], hi[:, j]))
         lo[:, k] = np.maximum(lo[:, k], p_lo)
         hi[:, k] = np.minimum(hi[:, k], p_hi)
-        for num, den in ((i, j), (j, i)):
-            d_lo, d_hi = lo[:, den], hi[:, den]
-            ok = (d_lo > 0) | (d_hi < 0)
-            safe_lo = np.where(ok, d_lo, 1.0)
-            safe_hi = np.where(ok, d_hi, 1.0)
-            q_lo, q_hi = _outward(*_mul(lo[:, k], hi[:, k], 1.0 / safe_hi, 1.0 / safe_lo))
-            rows = np.broadcast_to(np.arange(len(lo))[:, None], q_lo.shape)
-            cols = np.broadcast_to(num[None, :], q_lo.shape)
-            np.maximum.at(lo, (rows, cols), np.where(ok, q_lo, -np.inf))
-            np.minimum.at(hi, (rows, cols), np.where(ok, q_hi, np.inf))
+        den = np.concatenate([j, i])
+        kk = np.concatenate([k, k])
+        d_lo, d_hi = lo[:, den], hi[:, den]
+        ok = (d_lo > 0) | (d_hi < 0)
+        safe_lo = np.where(ok, d_lo, 1.0)
+        safe_hi = np.where(ok, d_hi, 1.0)
+        q_lo, q_hi = _outward(*_mul(lo[:, kk], hi[:, kk], 1.0 / safe_hi, 1.0 / safe_lo))
+        self.div_scatter.narrow(lo, hi, np.where(ok, q_lo, -np.inf), np.where(ok, q_hi, np.inf))
+
+
+class _Scatter:
+    """Intersect many candidate intervals into their target variables (a grouped max/min)."""
+
+    def __init__(self, targets: np.ndarray):
+        self.order = np.argsort(targets, kind="stable")
+        sorted_targets = targets[self.order]
+        self.starts = np.flatnonzero(np.r_[True, sorted_targets[1:] != sorted_targets[:-1]])
+        self.targets = sorted_targets[self.starts]
+
+    def narrow(self, lo: np.ndarray, hi: np.ndarray, c_lo: np.ndarray, c_hi: np.ndarray) -> None:
+        """``lo[:, t] = max(lo[:, t], c_lo of t)`` and the same with min for ``hi``."""
+        if not len(self.order):
+            return
+        best_lo = np.maximum.reduceat(c_lo[:, self.order], self.starts, axis=1)
+        best_hi = np.minimum.reduceat(c_hi[:, self.order], self.starts, axis=1)
+        t = self.targets
+        lo[:, t] = np.maximum(lo[:, t], best_lo)
+        hi[:, t] = np.minimum(hi[:, t], best_hi)
 
 
 def _mul(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray):
