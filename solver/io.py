@@ -1,0 +1,130 @@
+"""Box records and the result document: the JSON shapes of ``solve`` and ``classify`` output."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from solver.model import Model, arc_interval
+from solver.system import ExpandedSystem
+
+
+def box_record(model: Model, system: ExpandedSystem, box: np.ndarray) -> dict:
+    """The JSON-ready record of one solution box (``(2, n_x)``) of ``system``."""
+    n_q = len(model.qnames)
+    return {
+        "source": system.source,
+        **coordinate_ranges(model, box[0, :n_q], box[1, :n_q]),
+        "xi": {name: box[:, index].T.tolist() for name, index in system.xi_index.items()},
+    }
+
+
+def coordinate_ranges(model: Model, q_lo: np.ndarray, q_hi: np.ndarray) -> dict:
+    """``intervals`` of the user's variables (angles in radians) and ``cs`` of a q box."""
+    ranges = dict(zip(model.qnames, np.stack([q_lo, q_hi], axis=1).tolist(), strict=True))
+    intervals: dict[str, list[float]] = {}
+    cs: dict[str, list[float]] = {}
+    for var in model.mechanism.variables:
+        if var.kind == "angle":
+            c, s = f"cos({var.name})", f"sin({var.name})"
+            cs[c], cs[s] = ranges[c], ranges[s]
+            intervals[var.name] = [float(v) for v in arc_interval(*cs[c], *cs[s])]
+        else:
+            intervals[var.name] = ranges[var.name]
+    return {"intervals": intervals, "cs": cs}
+
+
+def records_from_boxes(model: Model, system: ExpandedSystem, boxes: np.ndarray) -> list[dict]:
+    """Records of a stack of solution boxes (``(k, 2, n_x)``) of ``system``."""
+    return [box_record(model, system, box) for box in boxes]
+
+
+def q_bounds(model: Model, record: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The coordinate ranges ``q_lo, q_hi`` of a record, in ``Model.qnames`` order."""
+    known = {**record["intervals"], **record["cs"]}
+    ranges = np.array([known[name] for name in model.qnames], dtype=float)
+    return ranges[:, 0].copy(), ranges[:, 1].copy()
+
+
+def boxes_containing(
+    model: Model, records: list[dict], points: np.ndarray, tol: float = 0.0
+) -> np.ndarray:
+    """Per point q (a row of ``points``): the first record whose box holds it (+- tol), or -1."""
+    if not records:
+        return np.full(len(points), -1)
+    bounds = np.array([q_bounds(model, record) for record in records])
+    lo, hi = bounds[:, 0] - tol, bounds[:, 1] + tol
+    found = np.full(len(points), -1)
+    for k, q in enumerate(np.asarray(points, dtype=float)):
+        inside = np.flatnonzero(np.all((lo <= q) & (q <= hi), axis=1))
+        found[k] = inside[0] if len(inside) else -1
+    return found
+
+
+def record_key(model: Model, record: dict) -> tuple:
+    """Stable sort key of a record: its source, then its lower bounds (q, then xi)."""
+    xi_lo = [lo for block in record["xi"].values() for lo, _ in block]
+    return (record["source"], *q_bounds(model, record)[0].tolist(), *xi_lo)
+
+
+def sort_records(model: Model, records: Iterable[dict]) -> list[dict]:
+    """Records in the deterministic output order of :func:`record_key`."""
+    return sorted(records, key=lambda record: record_key(model, record))
+
+
+def summary(records: list[dict]) -> dict:
+    """Boxes per source and per candidate set, and the classes confirmed anywhere."""
+    classified = [record for record in records if "candidates" in record]
+    sets = Counter(tuple(map(tuple, record["candidates"])) for record in classified)
+    confirmed = Counter(tuple(c) for record in classified for c in record["confirmed"])
+    return {
+        "boxes": len(records),
+        "by_source": dict(Counter(record["source"] for record in records)),
+        "candidate_sets": [
+            {"candidates": [list(c) for c in key], "boxes": count}
+            for key, count in sorted(sets.items(), key=lambda item: (-item[1], item[0]))
+        ],
+        "confirmed": [{"class": list(c), "boxes": n} for c, n in sorted(confirmed.items())],
+    }
+
+
+def result_document(model: Model, records: list[dict], stats: dict, sigma: float) -> dict:
+    """The ``result.json`` document: mechanism, sigma, boxes, summary and stats."""
+    return {
+        "mechanism": model.mechanism.name,
+        "sigma": sigma,
+        "boxes": records,
+        "summary": summary(records),
+        "stats": stats,
+    }
+
+
+def iter_document(document: dict) -> Iterator[str]:
+    """The document as JSON text chunks, one box per line (for files and HTTP streaming)."""
+    yield "{"
+    for k, (key, value) in enumerate(document.items()):
+        yield ("," if k else "") + "\n" + json.dumps(key) + ": "
+        if isinstance(value, list):
+            yield "["
+            for j, item in enumerate(value):
+                yield ("," if j else "") + "\n  " + json.dumps(item)
+            yield "\n]"
+        else:
+            yield json.dumps(value)
+    yield "\n}\n"
+
+
+def write_document(path: str | Path, document: dict) -> None:
+    """Stream a document to a JSON file."""
+    with open(path, "w", encoding="utf-8") as out:
+        out.writelines(iter_document(document))
+
+
+def read_document(path: str | Path) -> dict:
+    """Read a document written by :func:`write_document`."""
+    with open(path, encoding="utf-8") as source:
+        return json.load(source)

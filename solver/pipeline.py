@@ -1,0 +1,313 @@
+"""In-process solve and classify over a local process pool: the embedded default of the CLI.
+
+The initial box is pre-paved for a few boxes, its open frontier is split over the processes, and
+every task runs for at most ``SLICE_SECONDS`` before its own open frontier is split and re-queued,
+so long branches spread over all processes.  The paver is deterministic per box, so the solution
+boxes do not depend on the number of processes; records are sorted by :func:`sort_records`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from multiprocessing import get_context
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from solver.io import (
+    coordinate_ranges,
+    q_bounds,
+    records_from_boxes,
+    result_document,
+    sort_records,
+)
+from solver.model import (
+    CONFIG,
+    FORWARD,
+    INVERSE,
+    Model,
+    build_system,
+    compile_mechanism,
+    load_mechanism,
+)
+from solver.paver import Limits, Paver
+from solver.progress import Progress
+from solver.system import ExpandedSystem
+
+if TYPE_CHECKING:
+    from solver.classify import BoxClass, Classifier
+
+SPECS = {"config": CONFIG, "forward": FORWARD, "inverse": INVERSE}
+SYSTEMS = {
+    "config": ("config",),
+    "forward": ("forward",),
+    "inverse": ("inverse",),
+    "singular": ("forward", "inverse"),
+}
+PREPAVE_BOXES = 16
+SLICE_SECONDS = 2.0
+TASKS_PER_PROCESS = 2
+
+_worker: dict = {}
+
+
+def classify_record(classifier: Classifier, model: Model, record: dict) -> dict:
+    """The record with the classification of its box: tests, candidates, confirmed, witnesses."""
+    return _classified(record, classifier.classify(*q_bounds(model, record)))
+
+
+def refine_record(classifier: Classifier, model: Model, record: dict, floor: float) -> list[dict]:
+    """Classified records of the box, ambiguous parts bisected down to width ``floor``."""
+    leaves = classifier.refine(*q_bounds(model, record), floor)
+    return [
+        _classified({**record, **coordinate_ranges(model, q_lo, q_hi)}, result)
+        for q_lo, q_hi, result in leaves
+    ]
+
+
+def _classified(record: dict, result: BoxClass) -> dict:
+    """A record with a box classification added."""
+    return {
+        **record,
+        "tests": dict(result.tests),
+        "candidates": [list(c) for c in result.candidates],
+        "confirmed": [list(c) for c in result.confirmed],
+        "witnesses": result.witnesses,
+        "stats": result.stats,
+    }
+
+
+def solve(
+    model: Model,
+    system: str = "config",
+    sigma: float = 0.1,
+    limits: Limits | None = None,
+    processes: int | None = None,
+    show_progress: bool = False,
+) -> tuple[list[dict], dict]:
+    """Solution boxes of ``system`` ("config", "forward", "inverse" or "singular") as records."""
+    started = time.monotonic()
+    systems = _build_systems(model, SYSTEMS[system])
+    processes = processes or os.cpu_count() or 1
+    with _executor(model, tuple(systems), sigma, False, processes) as executor:
+        records, stats = _solve_systems(
+            executor, model, systems, sigma, limits or Limits(), processes, show_progress
+        )
+    return sort_records(model, records), {
+        **stats,
+        "seconds": time.monotonic() - started,
+        "processes": processes,
+    }
+
+
+def classify(
+    model: Model,
+    sigma: float = 0.1,
+    processes: int | None = None,
+    refine_floor: float | None = None,
+    limits: Limits | None = None,
+    show_progress: bool = False,
+) -> dict:
+    """The result document: the forward and inverse singularity boxes, each one classified."""
+    started = time.monotonic()
+    systems = _build_systems(model, SYSTEMS["singular"])
+    processes = processes or os.cpu_count() or 1
+    with _executor(model, tuple(systems), sigma, True, processes) as executor:
+        records, solve_stats = _solve_systems(
+            executor, model, systems, sigma, limits or Limits(), processes, show_progress
+        )
+        records, classify_stats = _classify_records(
+            executor, records, refine_floor, processes, show_progress
+        )
+    stats = {
+        "seconds": time.monotonic() - started,
+        "processes": processes,
+        "solve": solve_stats,
+        "classify": classify_stats,
+    }
+    return result_document(model, sort_records(model, records), stats, sigma)
+
+
+def _init_worker(mechanism: dict, sources: tuple[str, ...], sigma: float, classify: bool) -> None:
+    """Build, once per process, the model, a paver per system and the classifier."""
+    model = compile_mechanism(load_mechanism(mechanism))
+    _worker["model"] = model
+    _worker["pavers"] = {name: Paver(build_system(model, SPECS[name])) for name in sources}
+    if classify:
+        from solver.classify import Classifier  # only classification needs it
+
+        _worker["classifier"] = Classifier(model, sigma)
+
+
+def _pave_task(
+    source: str, boxes: np.ndarray, sigma: float, limits: Limits
+) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Pave boxes of one system in this process: solution boxes, open frontier, stats."""
+    result = _worker["pavers"][source].run(sigma, boxes, limits)
+    return result.solutions, result.frontier, result.stats.as_dict()
+
+
+def _classify_task(records: list[dict], refine_floor: float | None) -> list[dict]:
+    """Classify records in this process (refining ambiguous boxes down to ``refine_floor``)."""
+    classifier, model = _worker["classifier"], _worker["model"]
+    if refine_floor is None:
+        return [classify_record(classifier, model, r) for r in records]
+    return [leaf for r in records for leaf in refine_record(classifier, model, r, refine_floor)]
+
+
+class _InlineExecutor(Executor):
+    """Runs each task at once in the calling process (the one-process case)."""
+
+    def submit(self, fn: Callable, /, *args: object, **kwargs: object) -> Future:
+        """Run ``fn`` now and return its finished future."""
+        future: Future = Future()
+        future.set_result(fn(*args, **kwargs))
+        return future
+
+
+@contextmanager
+def _executor(
+    model: Model, sources: tuple[str, ...], sigma: float, classify: bool, processes: int
+) -> Iterator[Executor]:
+    """An executor whose processes hold the pavers (and classifier) of a run."""
+    init_args = (model.mechanism.model_dump(mode="json"), sources, sigma, classify)
+    if processes <= 1:
+        _init_worker(*init_args)
+        try:
+            yield _InlineExecutor()
+        finally:
+            _worker.clear()
+        return
+    context = get_context("fork")
+    with ProcessPoolExecutor(processes, context, _init_worker, init_args) as pool:
+        yield pool
+
+
+def _build_systems(model: Model, sources: tuple[str, ...]) -> dict[str, ExpandedSystem]:
+    """The expanded systems of a run by source name (raises MechanismError before any work)."""
+    return {source: build_system(model, SPECS[source]) for source in sources}
+
+
+def _solve_systems(
+    executor: Executor,
+    model: Model,
+    systems: dict[str, ExpandedSystem],
+    sigma: float,
+    limits: Limits,
+    processes: int,
+    show_progress: bool,
+) -> tuple[list[dict], dict]:
+    """Records and stats of every system of a run."""
+    records: list[dict] = []
+    per_source = {}
+    for source, system in systems.items():
+        progress = Progress(f"solve {source}", show_progress)
+        solutions, open_boxes, stats = _pave(
+            executor, source, system.initial_box, sigma, limits, processes, progress
+        )
+        records += records_from_boxes(model, system, solutions)
+        per_source[source] = {**stats, "solution_boxes": len(solutions), "open_boxes": open_boxes}
+        progress.finish(f"{len(solutions)} boxes, {stats.get('boxes_processed', 0)} processed")
+    totals = _sum_stats(per_source.values())
+    return records, {**totals, "complete": totals["open_boxes"] == 0, "systems": per_source}
+
+
+def _pave(
+    executor: Executor,
+    source: str,
+    box: np.ndarray,
+    sigma: float,
+    limits: Limits,
+    processes: int,
+    progress: Progress,
+) -> tuple[np.ndarray, int, dict]:
+    """Pave one box with time-sliced tasks: solution boxes, number of open boxes, summed stats."""
+    deadline = None if limits.max_seconds is None else time.monotonic() + limits.max_seconds
+    totals: Counter = Counter()
+    solutions = [np.empty((0, *box.shape))]
+    open_boxes = 0
+    first = Limits(max_boxes=_min_defined(PREPAVE_BOXES * processes, limits.max_boxes))
+    pending = {executor.submit(_pave_task, source, box[None], sigma, first)}
+    while pending:
+        done, pending = wait(pending, return_when=FIRST_COMPLETED)
+        for future in done:
+            found, frontier, stats = future.result()
+            solutions.append(found)
+            stats["cpu_seconds"] = stats.pop("seconds")
+            totals.update(_numbers(stats))
+            if not len(frontier):
+                continue
+            budget = _task_limits(limits, deadline, totals["boxes_processed"])
+            if budget is None:
+                open_boxes += len(frontier)
+                continue
+            parts = max(1, min(len(frontier), TASKS_PER_PROCESS * processes - len(pending)))
+            for part in np.array_split(frontier, parts):
+                pending.add(executor.submit(_pave_task, source, part, sigma, budget))
+        found_so_far = sum(len(s) for s in solutions)
+        progress.update(int(totals["boxes_processed"]), note=f"processed, {found_so_far} boxes")
+    return np.concatenate(solutions), open_boxes, dict(totals)
+
+
+def _task_limits(limits: Limits, deadline: float | None, processed: int) -> Limits | None:
+    """Limits of the next task, or None when the run's limits are used up."""
+    seconds = SLICE_SECONDS
+    if deadline is not None:
+        seconds = min(seconds, deadline - time.monotonic())
+    boxes = None if limits.max_boxes is None else limits.max_boxes - processed
+    if seconds <= 0 or (boxes is not None and boxes <= 0):
+        return None
+    return Limits(max_boxes=boxes, max_seconds=seconds)
+
+
+def _classify_records(
+    executor: Executor,
+    records: list[dict],
+    refine_floor: float | None,
+    processes: int,
+    show_progress: bool,
+) -> tuple[list[dict], dict]:
+    """Classify records in chunks spread over the executor's processes."""
+    started = time.monotonic()
+    progress = Progress("classify", show_progress)
+    size = max(1, min(32, math.ceil(len(records) / (8 * processes))))
+    futures = [
+        executor.submit(_classify_task, records[k : k + size], refine_floor)
+        for k in range(0, len(records), size)
+    ]
+    classified: list[dict] = []
+    for k, future in enumerate(futures):
+        classified += future.result()
+        progress.update(min(len(records), (k + 1) * size), len(records))
+    stats = _sum_stats(r["stats"] for r in classified)
+    stats["cpu_seconds"] = stats.pop("seconds", 0.0)
+    stats["decided_by_certificates"] = stats.get("weyl", 0) + stats.get("newton", 0)
+    stats["seconds"] = time.monotonic() - started
+    progress.finish(f"{len(records)} boxes classified into {len(classified)}")
+    return classified, stats
+
+
+def _sum_stats(dicts: Iterable[dict]) -> dict:
+    """Sum of the numeric entries of several stats dicts."""
+    total: Counter = Counter()
+    for stats in dicts:
+        total.update(_numbers(stats))
+    return dict(total)
+
+
+def _numbers(stats: dict) -> dict:
+    """The numeric (non-boolean) entries of a stats dict."""
+    return {
+        k: v for k, v in stats.items() if isinstance(v, int | float) and not isinstance(v, bool)
+    }
+
+
+def _min_defined(a: int, b: int | None) -> int:
+    """The smaller of ``a`` and ``b``, ignoring an undefined ``b``."""
+    return a if b is None else min(a, b)
