@@ -26,7 +26,8 @@ class Settings:
     job_timeout: int = 3600
     task_retries: int = 2
     max_body_bytes: int = 1 << 20
-    prepave_boxes: int = 64
+    prepave_boxes: int = 16
+    prepave_seconds: float = 1.0
     initial_tasks: int = 16
     fanout: int = 4
     classify_boxes: int = 16

@@ -64,7 +64,7 @@ def connect(url: str) -> Redis:
 
 
 class JobStore:
-    """Jobs and their tasks and boxes in Redis; every state change is one atomic script."""
+    """Jobs and their tasks and boxes in Redis; every state change is atomic (Lua or MULTI)."""
 
     def __init__(self, redis: Redis, settings: Settings):
         self.redis = redis
@@ -97,14 +97,14 @@ class JobStore:
             "pending": len(tasks),
             "tasks_total": len(tasks),
         }
+        if not tasks:
+            record["finished_at"] = now
         with self.redis.pipeline() as pipe:
             pipe.hset(keys.job, mapping=record)
             pipe.expireat(keys.job, expire_at)
             for task in tasks:
                 pipe.hset(keys.task(task.task_id), mapping=task.fields())
                 pipe.expireat(keys.task(task.task_id), expire_at)
-            if not tasks:
-                pipe.hset(keys.job, "finished_at", now)
             pipe.zadd(JOBS, {job_id: now})
             if tasks:
                 pipe.sadd(ACTIVE, job_id)

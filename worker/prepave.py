@@ -19,7 +19,8 @@ def initial_tasks(context: JobContext, settings: Settings,
     tasks: list[Task] = []
     processed = found = 0
     for source, paver in context.pavers.items():
-        result = paver.run(context.sigma, None, Limits(max_boxes=budget))
+        limits = Limits(max_boxes=budget, max_seconds=settings.prepave_seconds)
+        result = paver.run(context.sigma, None, limits)
         processed += result.stats.boxes_processed
         found += len(result.solutions)
         tasks += split_work(source, source, result.frontier.tolist(), result.solutions.tolist(),
