@@ -116,13 +116,19 @@ class Paver:
         return lo, hi, empty
 
     def _contract_lp(self, lo: np.ndarray, hi: np.ndarray, sigma: float, stats: PaveStats):
-        """LP-shrink a box (then the cheap contractors) until it stalls; ``None`` if empty."""
+        """LP-shrink a box (then the cheap contractors) until it stalls; ``None`` if empty.
+
+        Below ``lp_factor * sigma`` a box gets one LP pair, on its widest variable: that is the
+        LP's feasibility test (most small boxes it empties, it empties there) at a fraction of a
+        full shrink's cost.
+        """
         while True:
             size = float(self.sizes(lo, hi))
-            if size < sigma or size < self.lp_factor * sigma:
+            if size < sigma:
                 return lo, hi
+            small = size < self.lp_factor * sigma
             lps, lp_seconds = self.lp.lps, self.lp.seconds
-            shrunk = self.lp.shrink(lo, hi, min_width=0.5 * sigma)
+            shrunk = self.lp.shrink(lo, hi, min_width=0.5 * sigma, max_vars=1 if small else None)
             stats.lps += self.lp.lps - lps
             stats.lp_seconds += self.lp.seconds - lp_seconds
             if shrunk is None:
@@ -133,7 +139,7 @@ class Paver:
                 stats.empty_by_propagation += 1
                 return None
             lo, hi = lo2[0], hi2[0]
-            if float(self.sizes(lo, hi)) > RHO * size:
+            if small or float(self.sizes(lo, hi)) > RHO * size:
                 return lo, hi
 
     def run(self, sigma: float, boxes: np.ndarray | None = None,

@@ -145,13 +145,15 @@ class LPShrink:
         status, _, _ = self._solve(col, sense)
         return status == "infeasible"
 
-    def shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float = 0.0):
+    def shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float = 0.0,
+               max_vars: int | None = None):
         """Return the shrunk ``(lo, hi)`` of a box, or ``None`` if the relaxation is empty.
 
-        Variables narrower than ``min_width`` are not optimised.  A bound already attained by an
-        earlier LP's optimal point needs no LP of its own.
+        The widest ``max_vars`` y variables (all by default) are optimised, none narrower than
+        ``min_width``.  A bound already attained by an earlier LP's optimal point needs no LP.
         """
         lo, hi = lo.copy(), hi.copy()
+        self.h.clearSolver()
         self._set_bounds(lo, hi)
         self._relax(lo, hi)
         n_y = self.system.n_y
@@ -160,7 +162,7 @@ class LPShrink:
         done_hi = np.zeros(n_y, dtype=bool)
         done_lo |= (hi[:n_y] - lo[:n_y]) <= min_width
         done_hi |= done_lo
-        for j in np.argsort(lo[:n_y] - hi[:n_y], kind="stable"):
+        for j in np.argsort(lo[:n_y] - hi[:n_y], kind="stable")[:max_vars]:
             for sense, done in ((1.0, done_lo), (-1.0, done_hi)):
                 if done[j]:
                     continue
