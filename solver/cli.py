@@ -84,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
     submit.add_argument("--wait", action="store_true", help="poll until done, write the result")
     submit.add_argument("-o", "--output", type=Path, default=Path("result.json"))
     submit.add_argument("--token", default=os.environ.get("SINGMAP_API_TOKEN"))
+    submit.add_argument("--sigma", type=_positive(float), help="default: the service's")
+    submit.add_argument("--max-boxes", type=_positive(int))
+    submit.add_argument("--max-seconds", type=_positive(float))
     return parser
 
 
@@ -164,11 +167,11 @@ def _run_serve(args: argparse.Namespace) -> None:
     serve(args.host, args.port)
 
 
-def _run_worker(args: argparse.Namespace) -> None:
-    """``singmap worker``: start RQ worker processes against ``REDIS_URL``."""
+def _run_worker(args: argparse.Namespace) -> int:
+    """``singmap worker``: run RQ worker processes against ``REDIS_URL``; their exit status."""
     from service.cli_commands import run_workers
 
-    run_workers(args.processes, os.environ.get("REDIS_URL", DEFAULT_REDIS_URL))
+    return run_workers(args.processes, os.environ.get("REDIS_URL", DEFAULT_REDIS_URL))
 
 
 def _run_submit(args: argparse.Namespace) -> None:
@@ -176,10 +179,12 @@ def _run_submit(args: argparse.Namespace) -> None:
     from service.cli_commands import submit
 
     load_mechanism(args.mechanism)  # report a bad file here, before any network traffic
-    submit(args.mechanism, args.url, args.wait, args.output, args.token)
+    given = {"sigma": args.sigma, "max_boxes": args.max_boxes, "max_seconds": args.max_seconds}
+    options = {key: value for key, value in given.items() if value is not None}
+    submit(args.mechanism, args.url, args.wait, args.output, args.token, options)
 
 
-COMMANDS = {
+COMMANDS: dict[str, Callable[[argparse.Namespace], int | None]] = {
     "solve": _run_solve,
     "classify": _run_classify,
     "plot": _run_plot,
@@ -193,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status (2 for user errors)."""
     args = build_parser().parse_args(argv)
     try:
-        COMMANDS[args.command](args)
+        status = COMMANDS[args.command](args)
     except (MechanismError, CliError) as err:
         print(f"singmap: error: {err}", file=sys.stderr)
         return 2
@@ -203,4 +208,4 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("singmap: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return status or 0

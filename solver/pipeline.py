@@ -227,43 +227,46 @@ def _pave(
     processes: int,
     progress: Progress,
 ) -> tuple[np.ndarray, int, dict]:
-    """Pave one box with time-sliced tasks: solution boxes, number of open boxes, summed stats."""
+    """Pave one box with time-sliced tasks: solution boxes, number of open boxes, summed stats.
+
+    ``running`` maps each task to the boxes it may still process, so the tasks together never
+    exceed ``limits.max_boxes``.
+    """
     deadline = None if limits.max_seconds is None else time.monotonic() + limits.max_seconds
     totals: Counter = Counter()
     solutions = [np.empty((0, *box.shape))]
     open_boxes = 0
     first = Limits(max_boxes=_min_defined(PREPAVE_BOXES * processes, limits.max_boxes))
-    pending = {executor.submit(_pave_task, source, box[None], sigma, first)}
-    while pending:
-        done, pending = wait(pending, return_when=FIRST_COMPLETED)
+    running = {executor.submit(_pave_task, source, box[None], sigma, first): first.max_boxes}
+    while running:
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
         for future in done:
+            del running[future]
             found, frontier, stats = future.result()
             solutions.append(found)
             stats["cpu_seconds"] = stats.pop("seconds")
             totals.update(_numbers(stats))
             if not len(frontier):
                 continue
-            budget = _task_limits(limits, deadline, totals["boxes_processed"])
-            if budget is None:
+            parts = max(1, min(len(frontier), TASKS_PER_PROCESS * processes - len(running)))
+            spare = None
+            if limits.max_boxes is not None:
+                spare = limits.max_boxes - totals["boxes_processed"] - sum(running.values())
+                parts = min(parts, spare)
+            seconds = SLICE_SECONDS if deadline is None else deadline - time.monotonic()
+            if parts < 1 or seconds <= 0:
                 open_boxes += len(frontier)
                 continue
-            parts = max(1, min(len(frontier), TASKS_PER_PROCESS * processes - len(pending)))
+            budget = Limits(
+                max_boxes=None if spare is None else spare // parts,
+                max_seconds=min(SLICE_SECONDS, seconds),
+            )
             for part in np.array_split(frontier, parts):
-                pending.add(executor.submit(_pave_task, source, part, sigma, budget))
+                task = executor.submit(_pave_task, source, part, sigma, budget)
+                running[task] = budget.max_boxes or 0
         found_so_far = sum(len(s) for s in solutions)
         progress.update(int(totals["boxes_processed"]), note=f"processed, {found_so_far} boxes")
     return np.concatenate(solutions), open_boxes, dict(totals)
-
-
-def _task_limits(limits: Limits, deadline: float | None, processed: int) -> Limits | None:
-    """Limits of the next task, or None when the run's limits are used up."""
-    seconds = SLICE_SECONDS
-    if deadline is not None:
-        seconds = min(seconds, deadline - time.monotonic())
-    boxes = None if limits.max_boxes is None else limits.max_boxes - processed
-    if seconds <= 0 or (boxes is not None and boxes <= 0):
-        return None
-    return Limits(max_boxes=boxes, max_seconds=seconds)
 
 
 def _classify_records(
