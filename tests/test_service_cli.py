@@ -47,11 +47,11 @@ def stack(service_settings, tmp_path):
         pool.send_signal(signal.SIGTERM)
         api.send_signal(signal.SIGTERM)
         for proc in (pool, api):
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 proc.wait(timeout=20)
-            finally:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(proc.pid, signal.SIGKILL)  # and any worker left in the group
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)  # and any worker left in the group
+            proc.wait()
 
 
 def test_submit_and_wait_writes_the_cli_result(stack, tmp_path):

@@ -23,13 +23,17 @@ def arm_records() -> list[dict]:
 
 def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
     job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
-    (victim,) = fleet.start(1)
-    wait_until(client, job_id, until=lambda info: info["progress"]["tasks_done"] >= 3
-               and info["progress"]["tasks_running"] == 1)
-    victim.send_signal(signal.SIGKILL)
-    victim.wait()
     store = client.app.state.store
-    assert store.phases(job_id), "the killed task still holds its (expiring) lease"
+    for attempt in range(1, 6):  # a kill between two tasks abandons nothing: kill again
+        (victim,) = fleet.start(1)
+        wait_until(client, job_id, until=lambda info, n=attempt: info["progress"]["tasks_done"]
+                   >= 2 * n and info["progress"]["tasks_running"] == 1)
+        victim.send_signal(signal.SIGKILL)
+        victim.wait()
+        if store.phases(job_id):  # the killed task still holds its (expiring) lease
+            break
+    else:
+        raise AssertionError("no kill landed inside a task")
     fleet.start(1)
     info = wait_until(client, job_id)
     assert info["status"] == "done", info
