@@ -58,10 +58,9 @@ class Fleet:
         """Start ``count`` worker processes."""
         started = []
         for _ in range(count):
-            log = open(self.logs / f"worker-{len(self.procs)}.log", "w")  # noqa: SIM115
-            proc = subprocess.Popen([sys.executable, "-m", "worker"], env=self.env,
-                                    stdout=log, stderr=subprocess.STDOUT)
-            log.close()
+            with open(self.logs / f"worker-{len(self.procs)}.log", "w") as log:
+                proc = subprocess.Popen([sys.executable, "-m", "worker"], env=self.env,
+                                        stdout=log, stderr=subprocess.STDOUT)
             self.procs.append(proc)
             started.append(proc)
         return started
