@@ -70,6 +70,18 @@ class Progress(BaseModel):
 class JobInfo(BaseModel):
     """A job's status, progress and, once it has ended with boxes, its summary."""
 
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "id": "x3Jq…", "status": "done", "mechanism": "fourbar",
+        "options": {"sigma": 0.05, "classify": True, "max_boxes": None, "max_seconds": None},
+        "progress": {"tasks_queued": 0, "tasks_running": 0, "tasks_done": 3,
+                     "tasks_requeued": 0, "boxes_processed": 74, "boxes_found": 4,
+                     "boxes_classified": 4, "elapsed_seconds": 1.07},
+        "summary": {"boxes": 4, "by_source": {"inverse": 4},
+                    "candidate_sets": [{"candidates": [["RI", "IO"]], "boxes": 4}],
+                    "confirmed": [{"class": ["RI", "IO"], "boxes": 4}]},
+        "error": None,
+    }]})
+
     id: str
     status: Status
     mechanism: str
