@@ -60,6 +60,7 @@ def class_value(text: str, name: str) -> str:
              responses={413: {"description": "Body too large"}})
 def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
     """Validate and compile the mechanism, pre-pave it into tasks and queue them."""
+    received = time.time()
     options = body.options
     try:
         context = build_context(body.mechanism, options.sigma, options.classify)
@@ -79,7 +80,7 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
     if options.max_boxes is not None:
         fields["max_boxes"] = options.max_boxes
     if options.max_seconds is not None:
-        fields["deadline"] = time.time() + options.max_seconds
+        fields["deadline"] = received + options.max_seconds
     status = store.create(job_id, fields, tasks)
     response.headers["Location"] = f"/v1/jobs/{job_id}"
     return JobAccepted(id=job_id, status=status)
@@ -126,9 +127,9 @@ def boxes(
     """Box records in a stable order, one page at a time; filters combine (a page may then be
     shorter than ``limit``, and ``next`` is still right)."""
     stored_job(store, job_id)
-    filters = [("source", source)] if source else []
-    filters += [(kind, class_value(value, kind)) for kind, value in
-                (("candidate", candidate), ("confirmed", confirmed)) if value]
+    filters = [(kind, class_value(value, kind)) for kind, value in
+               (("confirmed", confirmed), ("candidate", candidate)) if value]
+    filters += [("source", source)] if source else []  # the first filter picks the index
     texts, next_cursor = store.page(job_id, filters[0] if filters else None, cursor, limit)
     records = [json.loads(t) for t in texts if t is not None]
     records = [r for r in records if all(_matches(r, kind, value) for kind, value in filters)]
