@@ -9,6 +9,7 @@ from fastapi.testclient import TestClient
 from service_support import free_port, mechanism, submit
 
 from service.app import create_app
+from service.views import status_of
 
 
 def detail(response) -> list[dict]:
@@ -120,3 +121,16 @@ def test_openapi_documents_the_contract(client):
 def test_job_ids_are_unguessable(client):
     ids = {submit(client, mechanism("fourbar"), sigma=0.2) for _ in range(3)}
     assert len(ids) == 3 and all(len(i) >= 20 for i in ids)
+
+
+@pytest.mark.parametrize(("stored", "pending", "phases", "shown"), [
+    ("queued", 4, [], "queued"),
+    ("running", 4, ["solving"], "solving"),
+    ("running", 2, ["classifying"], "solving"),  # a task still waits: it may pave
+    ("running", 2, ["classifying", "classifying"], "classifying"),
+    ("running", 1, ["solving"], "solving"),
+    ("cancelled", 3, ["solving"], "cancelled"),
+    ("truncated", 0, [], "truncated"),
+])
+def test_public_status(stored, pending, phases, shown):
+    assert status_of({"status": stored, "pending": str(pending)}, phases) == shown
