@@ -10,6 +10,8 @@ import logging
 import threading
 import time
 
+from redis.exceptions import RedisError
+
 from service.store import JobStore
 
 log = logging.getLogger(__name__)
@@ -32,8 +34,11 @@ class Lease:
     def _beat(self) -> None:
         """Heartbeat loop of the background thread."""
         while not self._stop.wait(self.store.settings.lease_seconds / 3):
-            if not self.store.heartbeat(self.job_id, self.task_id, self.token, self.phase):
-                log.warning("task %s of job %s lost its lease", self.task_id, self.job_id)
+            try:
+                if not self.store.heartbeat(self.job_id, self.task_id, self.token, self.phase):
+                    log.warning("task %s of job %s lost its lease", self.task_id, self.job_id)
+            except RedisError:
+                log.exception("heartbeat of task %s failed; trying again", self.task_id)
 
     def __enter__(self) -> Lease:
         self._thread.start()
