@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 import signal
+import time
 from functools import cache
 
+from redis import Redis
+from rq.registry import StartedJobRegistry
 from service_support import all_boxes, box_set, mechanism, submit, wait_until
 
 from service.store import BoxRecord, Outcome, Task
@@ -38,7 +41,19 @@ def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
     info = wait_until(client, job_id)
     assert info["status"] == "done", info
     assert info["progress"]["tasks_requeued"] >= 1
-    assert box_set(all_boxes(client, job_id, limit=100)) == box_set(arm_records())
+    boxes = all_boxes(client, job_id, limit=100)
+    assert box_set(boxes) == box_set(arm_records())
+    # RQ's own abandoned-job handling (normally a minute or more later) retries the dead RQ
+    # job too: the re-run finds its task done and changes nothing
+    rq_redis = Redis.from_url(store.settings.redis_url)
+    registry = StartedJobRegistry(store.queue.name, connection=rq_redis)
+    assert registry.get_job_ids(cleanup=False)
+    # as seen once its RQ execution TTL (job_timeout + 60 s for a SimpleWorker) has passed
+    registry.cleanup(timestamp=time.time() + 2 * store.settings.job_timeout)
+    wait_until(client, job_id, ended=(), until=lambda _: store.queue.count == 0
+               and not registry.get_job_ids(cleanup=False) and not store.phases(job_id))
+    assert client.get(f"/v1/jobs/{job_id}").json()["status"] == "done"
+    assert all_boxes(client, job_id, limit=100) == boxes
 
 
 def test_a_task_run_again_changes_nothing(client, fleet):
