@@ -20,7 +20,7 @@ from solver.system import ExpandedSystem
 RHO = 0.9
 BATCH = 32
 MAX_CHEAP_ROUNDS = 8
-LP_FACTOR = 4.0
+LP_FACTOR = 8.0
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ class Paver:
             if shrunk is None:
                 stats.empty_by_lp += 1
                 return None
-            lo2, hi2, empty = self._cheap(shrunk[0][None], shrunk[1][None], sigma)
+            lo2, hi2, empty = self.propagate(shrunk[0][None], shrunk[1][None])
             if empty[0]:
                 stats.empty_by_propagation += 1
                 return None

@@ -1,0 +1,53 @@
+"""The paver on the planar manipulator's singularity systems loses no known singular point."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_model_compile import example, solve_config
+from test_model_systems import unit_null_vector
+
+from solver.model import FORWARD, INVERSE, build_system, lift
+from solver.paver import Paver
+
+SIGMA = 0.1
+
+
+def singular_points(model, block: str, count: int) -> list[np.ndarray]:
+    """Configurations where ``block`` is singular, as full x vectors of its system."""
+    system = build_system(model, FORWARD if block == "L_I" else INVERSE)
+
+    def det(u):
+        """det of the block at user values u."""
+        return np.linalg.det(model.submatrix(block, model.L_at(model.q_of(u))))
+
+    points = []
+    for seed in range(count):
+        q = model.q_of(solve_config(model, seed, extra=det))
+        xi = unit_null_vector(model.submatrix(block, model.L_at(q)), "left")
+        points.append(lift(system, np.concatenate([q, xi])))
+    return points
+
+
+@pytest.mark.parametrize("lp_factor", [0.0, 8.0])
+@pytest.mark.parametrize("block", ["L_I", "L_O"])
+def test_known_singular_points_lie_in_solution_boxes(block: str, lp_factor: float) -> None:
+    """With full LP shrinks on every box (0) and with the default policy."""
+    model = example("planar_2dof")
+    system = build_system(model, FORWARD if block == "L_I" else INVERSE)
+    paver = Paver(system, lp_factor=lp_factor)
+    rng = np.random.default_rng(3)
+    for x in singular_points(model, block, 4):
+        # A box of the q coordinates around the point (off-centre), xi free in [-1, 1].
+        shift = rng.uniform(-0.5, 0.5, system.n_q) * 4 * SIGMA
+        q_lo = x[: system.n_q] - 2 * SIGMA + shift
+        q_hi = x[: system.n_q] + 2 * SIGMA + shift
+        box = system.box_from_q(np.minimum(q_lo, x[: system.n_q]),
+                                np.maximum(q_hi, x[: system.n_q]))
+        result = paver.run(SIGMA, boxes=box[None])
+        assert result.complete
+        sols = result.solutions[:, :, : system.n_y]
+        inside = np.all((sols[:, 0] <= x[: system.n_y]) & (x[: system.n_y] <= sols[:, 1]), axis=1)
+        assert inside.any(), "a singular configuration was lost"
+        widths = sols[:, 1] - sols[:, 0]
+        assert widths.max() < SIGMA
