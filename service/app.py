@@ -130,8 +130,8 @@ def boxes(
     filters = [(kind, class_value(value, kind)) for kind, value in
                (("confirmed", confirmed), ("candidate", candidate)) if value]
     filters += [("source", source)] if source else []  # the first filter picks the index
-    texts, next_cursor = store.page(job_id, filters[0] if filters else None, cursor, limit)
-    records = [json.loads(t) for t in texts if t is not None]
+    pairs, next_cursor = store.page(job_id, filters[0] if filters else None, cursor, limit)
+    records = [json.loads(text) for _, text in pairs if text is not None]
     records = [r for r in records if all(_matches(r, kind, value) for kind, value in filters)]
     next_url = None
     if next_cursor is not None:

@@ -40,6 +40,11 @@ class JobKeys:
         """Sorted set (all scores 0): every box key, in lexicographic order."""
         return f"{self.prefix}:order"
 
+    @property
+    def result_order(self) -> str:
+        """List: the box keys of an ended job in the CLI's order (solver.io.record_key)."""
+        return f"{self.prefix}:sorted"
+
     def task(self, task_id: str) -> str:
         """Hash: a task's system, boxes, state and run count."""
         return f"{self.prefix}:task:{task_id}"

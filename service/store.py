@@ -132,10 +132,6 @@ class JobStore:
             self.redis.zrem(JOBS, *gone)
         return [job_id for job_id, ok in zip(ids, alive, strict=True) if ok]
 
-    def save_summary(self, job_id: str, text: str) -> None:
-        """Keep an ended job's summary (JSON) in its hash."""
-        self.redis.hset(JobKeys(job_id).job, "summary", text)
-
     def end(self, job_id: str, status: str, error: str = "") -> str:
         """Move a queued or running job to ``status``; returns the status it has afterwards."""
         keys = JobKeys(job_id)
@@ -235,8 +231,9 @@ class JobStore:
     # boxes
 
     def page(self, job_id: str, index: tuple[str, str] | None, cursor: str | None,
-             limit: int) -> tuple[list[str], str | None]:
-        """Up to ``limit`` records after ``cursor`` in key order, and the next page's cursor."""
+             limit: int) -> tuple[list[tuple[str, str]], str | None]:
+        """Up to ``limit`` (key, record) pairs after ``cursor`` in key order, and the next page's
+        cursor."""
         keys = JobKeys(job_id)
         zkey = keys.index(*index) if index else keys.order
         start = f"({cursor}" if cursor else "-"
@@ -244,13 +241,31 @@ class JobStore:
         more = len(box_keys) > limit
         box_keys = box_keys[:limit]
         records = self.redis.hmget(keys.boxes, box_keys) if box_keys else []
-        return records, (box_keys[-1] if more else None)
+        return list(zip(box_keys, records, strict=True)), (box_keys[-1] if more else None)
 
-    def records(self, job_id: str, batch: int = 1000) -> Iterator[str]:
-        """Every record of the job in key order, fetched ``batch`` at a time."""
+    def entries(self, job_id: str, batch: int = 1000) -> Iterator[tuple[str, str]]:
+        """Every (key, record) pair of the job in key order, fetched ``batch`` at a time."""
         cursor = None
         while True:
-            records, cursor = self.page(job_id, None, cursor, batch)
-            yield from records
+            pairs, cursor = self.page(job_id, None, cursor, batch)
+            yield from pairs
             if cursor is None:
                 return
+
+    def save_ended(self, job_id: str, summary: str, order: list[str], expire_at: int) -> None:
+        """Keep an ended job's summary (JSON) and the box keys in result order."""
+        keys = JobKeys(job_id)
+        with self.redis.pipeline() as pipe:
+            pipe.hset(keys.job, "summary", summary)
+            pipe.delete(keys.result_order)
+            for k in range(0, len(order), 1000):
+                pipe.rpush(keys.result_order, *order[k:k + 1000])
+            pipe.expireat(keys.result_order, expire_at)
+            pipe.execute()
+
+    def ordered_records(self, job_id: str, batch: int = 1000) -> Iterator[str]:
+        """The records of an ended job in result order (see :meth:`save_ended`)."""
+        keys = JobKeys(job_id)
+        for k in range(0, self.redis.llen(keys.result_order), batch):
+            box_keys = self.redis.lrange(keys.result_order, k, k + batch - 1)
+            yield from self.redis.hmget(keys.boxes, box_keys)

@@ -8,8 +8,8 @@ from collections.abc import Iterable, Iterator
 
 from service.models import JobInfo, JobOptions, Progress
 from service.store import TERMINAL, JobStore
-from solver.io import result_document, summary
-from solver.model import compile_mechanism, load_mechanism
+from solver.io import record_key, result_document, summary
+from solver.model import Model, compile_mechanism, load_mechanism
 
 WITH_BOXES = ("done", "truncated")
 SUMMARY_FIELDS = ("source", "candidates", "confirmed")
@@ -33,17 +33,26 @@ def queued_tasks(job: dict[str, str], phases: list[str]) -> int:
 
 
 def job_summary(store: JobStore, job_id: str, job: dict[str, str]) -> dict | None:
-    """solver.io.summary of an ended job's boxes, computed once and kept in the job's hash."""
+    """solver.io.summary of an ended job's boxes, computed once (in one pass with the CLI's box
+    order, solver.io.record_key, for the result) and kept with the job."""
     if job["status"] not in WITH_BOXES:
         return None
     if "summary" not in job:
-        light = []
-        for text in store.records(job_id):
+        model = model_of(job)
+        light, order = [], []
+        for key, text in store.entries(job_id):
             record = json.loads(text)
             light.append({k: record[k] for k in SUMMARY_FIELDS if k in record})
+            order.append((record_key(model, record), key))
         job["summary"] = json.dumps(summary(light))
-        store.save_summary(job_id, job["summary"])
+        store.save_ended(job_id, job["summary"], [key for _, key in sorted(order)],
+                         int(job["expire_at"]))
     return json.loads(job["summary"])
+
+
+def model_of(job: dict[str, str]) -> Model:
+    """The compiled model of a stored job's mechanism."""
+    return compile_mechanism(load_mechanism(json.loads(job["mechanism"])))
 
 
 def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
@@ -72,13 +81,13 @@ def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
 
 
 def result_stream(store: JobStore, job_id: str, job: dict[str, str]) -> Iterator[str]:
-    """The job's result.json (solver.io.result_document), its boxes streamed from Redis."""
-    model = compile_mechanism(load_mechanism(json.loads(job["mechanism"])))
+    """The job's result.json (solver.io.result_document), its boxes streamed from Redis in the
+    CLI's order."""
     info = job_info(store, job_id, job)
     stats = {"seconds": info.progress.elapsed_seconds, "service": info.progress.model_dump()}
-    document = result_document(model, [], stats, float(job["sigma"]))
+    document = result_document(model_of(job), [], stats, float(job["sigma"]))
     document["summary"] = info.summary
-    return _document_chunks(document, store.records(job_id))
+    return _document_chunks(document, store.ordered_records(job_id))
 
 
 def _document_chunks(document: dict, boxes: Iterable[str]) -> Iterator[str]:

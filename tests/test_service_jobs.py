@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from service_support import all_boxes, box_set, mechanism, submit, wait_until
+from service_support import all_boxes, box_set, comparable, mechanism, submit, wait_until
 
 from solver import pipeline
 from solver.model import compile_mechanism, load_mechanism
@@ -23,7 +23,7 @@ def test_classified_job_equals_pipeline(client, fleet):
     assert result.status_code == 200
     served = result.json()
     assert served.keys() == document.keys()
-    assert box_set(served["boxes"]) == box_set(document["boxes"])
+    assert [comparable(b) for b in served["boxes"]] == [comparable(b) for b in document["boxes"]]
     assert served["summary"] == document["summary"] == info["summary"]
     assert (served["mechanism"], served["sigma"]) == (document["mechanism"], document["sigma"])
 
