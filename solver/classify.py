@@ -126,8 +126,11 @@ class Classifier:
                 found.append(test)
                 if outcome.x is not None:
                     self._record(outcome.x, q_lo, q_hi, seen)
+        searched: set[str] = set()
         for cls in [c for c in self.initial if c in candidates and c not in seen]:
-            self._search_witness(cls, q_lo, q_hi, seen)
+            if class_test(cls) not in searched:
+                searched.add(class_test(cls))
+                self._search_witness(cls, q_lo, q_hi, seen)
         confirmed = [c for c in self.initial if c in candidates and c in seen]
         counts["witness_conflicts"] = len(seen.keys() - candidates)
         counts["tests_run"] = sum(counts[m] for m in ("weyl", "newton", "paver", "paver_limit"))

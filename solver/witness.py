@@ -7,9 +7,8 @@ Finding a point only ever shows "non-empty" (THEORY.md §3), so nothing here nee
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
+import scipy.linalg
 
 from solver.classes import Class, class_of_matrix
 from solver.model import lift
@@ -18,17 +17,22 @@ from solver.system import ExpandedSystem
 RESIDUAL_TOL = 1e-9
 BOX_TOL = 1e-9
 RANK_TOL = 1e-7
-ITERATIONS = 40
+ITERATIONS = 30
+STALL_ITERATIONS = 12
+STALL_RESIDUAL = 1e-5
 
 
 def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
-    """Minimal-norm Gauss-Newton iterations on the system's equations from ``x``."""
+    """Minimal-norm Gauss-Newton iterations on the system's equations from ``x`` (complete
+    orthogonal factorisation, LAPACK gelsy); gives up early on a run that is not converging."""
     x = x.copy()
-    for _ in range(iterations):
+    for k in range(iterations):
         F = system.residual(x)
-        if np.max(np.abs(F), initial=0.0) < 1e-14:
+        r = np.max(np.abs(F), initial=0.0)
+        if r < 1e-13 or (k >= STALL_ITERATIONS and r > STALL_RESIDUAL):
             break
-        step = np.linalg.lstsq(system.jacobian(x), -F, rcond=None)[0]
+        J = system.jacobian(x)
+        step = scipy.linalg.lstsq(J, -F, lapack_driver="gelsy", check_finite=False)[0]
         x += step
         if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
             break
@@ -43,25 +47,31 @@ def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
     return bool(inside and np.max(np.abs(system.residual(x)), initial=0.0) < RESIDUAL_TOL)
 
 
+def violation(box: np.ndarray, x: np.ndarray) -> float:
+    """How far ``x`` lies outside ``box`` (sum over the variables)."""
+    return float(np.sum(np.maximum(box[0] - x, 0.0) + np.maximum(x - box[1], 0.0)))
+
+
+def orient(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``x`` with each xi block's sign chosen to bring it inside ``box``: the kernel equations
+    are homogeneous in each xi, so a flipped, re-lifted solution is still a solution and only
+    the symmetry-breaking inequality (its slack) tells the signs apart."""
+    for idx in system.xi_index.values():
+        y = x.copy()
+        y[idx] = -y[idx]
+        y = lift(system, y[: system.n_y])
+        if violation(box, y) < violation(box, x):
+            x = y
+    return x
+
+
 def polish(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray | None:
-    """A solution in ``box`` reached by Newton from ``x``, trying every sign of the xi blocks
-    (the kernel equations are homogeneous in each xi; only a symmetry-breaking inequality
-    tells the signs apart)."""
+    """A solution in ``box`` reached by Newton from ``x`` (signs of the xi blocks oriented)."""
     x = gauss_newton(system, lift(system, x[: system.n_y]))
-    if solves(system, box, x):
-        return x
     if np.max(np.abs(system.residual(x)), initial=0.0) >= RESIDUAL_TOL:
         return None
-    blocks = list(system.xi_index.values())
-    for r in range(1, len(blocks) + 1):
-        for flipped in itertools.combinations(blocks, r):
-            y = x.copy()
-            for idx in flipped:
-                y[idx] = -y[idx]
-            y = gauss_newton(system, lift(system, y[: system.n_y]), iterations=5)
-            if solves(system, box, y):
-                return y
-    return None
+    x = orient(system, box, x)
+    return x if solves(system, box, x) else None
 
 
 def kernel_positions(model, kernel, other) -> tuple[np.ndarray, np.ndarray]:
