@@ -48,7 +48,7 @@ def stack(service_settings, tmp_path):
         api.send_signal(signal.SIGTERM)
         for proc in (pool, api):
             with contextlib.suppress(subprocess.TimeoutExpired):
-                proc.wait(timeout=20)
+                proc.wait(timeout=5)
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(proc.pid, signal.SIGKILL)  # and any worker left in the group
             proc.wait()
