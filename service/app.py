@@ -81,6 +81,8 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
         fields["max_boxes"] = options.max_boxes
     if options.max_seconds is not None:
         fields["deadline"] = received + options.max_seconds
+    if options.refine_floor is not None:
+        fields["refine_floor"] = options.refine_floor
     status = store.create(job_id, fields, tasks)
     response.headers["Location"] = f"/v1/jobs/{job_id}"
     return JobAccepted(id=job_id, status=status)

@@ -31,6 +31,8 @@ class JobOptions(BaseModel):
     classify: bool = Field(True, description="Classify every box (false: only solve).")
     max_boxes: int | None = Field(None, ge=1, description="Stop after processing this many boxes.")
     max_seconds: float | None = Field(None, gt=0, description="Stop this long after submission.")
+    refine_floor: float | None = Field(
+        None, gt=0, description="Split ambiguous boxes down to this width (classify only).")
 
 
 class JobRequest(BaseModel):
@@ -72,7 +74,8 @@ class JobInfo(BaseModel):
 
     model_config = ConfigDict(json_schema_extra={"examples": [{
         "id": "x3Jq…", "status": "done", "mechanism": "fourbar",
-        "options": {"sigma": 0.05, "classify": True, "max_boxes": None, "max_seconds": None},
+        "options": {"sigma": 0.05, "classify": True, "max_boxes": None, "max_seconds": None,
+                    "refine_floor": None},
         "progress": {"tasks_queued": 0, "tasks_running": 0, "tasks_done": 3,
                      "tasks_requeued": 0, "boxes_processed": 74, "boxes_found": 4,
                      "boxes_classified": 4, "elapsed_seconds": 1.07},

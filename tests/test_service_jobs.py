@@ -28,6 +28,17 @@ def test_classified_job_equals_pipeline(client, fleet):
     assert (served["mechanism"], served["sigma"]) == (document["mechanism"], document["sigma"])
 
 
+def test_refined_job_equals_pipeline(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05, refine_floor=0.01)
+    info = wait_until(client, job_id)
+    assert info["status"] == "done", info
+    assert client.get(f"/v1/jobs/{job_id}").json()["options"]["refine_floor"] == 0.01
+    document = pipeline.classify(model_of("fourbar"), sigma=0.05, processes=1, refine_floor=0.01)
+    served = client.get(f"/v1/jobs/{job_id}/result").json()
+    assert box_set(served["boxes"]) == box_set(document["boxes"])
+
+
 def test_many_tasks_over_two_workers_equal_pipeline(client, fleet):
     fleet.start(2)
     job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)

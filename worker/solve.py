@@ -11,7 +11,7 @@ from service.config import Settings
 from service.store import Outcome
 from solver.io import records_from_boxes
 from solver.paver import Limits
-from solver.pipeline import classify_record
+from solver.pipeline import classify_record, refine_record
 from worker.context import JobContext
 from worker.lease import Lease
 from worker.records import stored
@@ -48,11 +48,20 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
     records = records_from_boxes(context.model, paver.system, own)
     if context.classify and records:
         lease.set_phase("classifying")
-        records = [classify_record(context.classifier, context.model, r) for r in records]
+        records = classified(context, records, job.get("refine_floor"))
     return Outcome(
         records=[stored(r) for r in records],
         children=children,
         found=len(result.solutions),
-        classified=len(records) if context.classify else 0,
+        classified=len(own) if context.classify else 0,
         processed=result.stats.boxes_processed,
     )
+
+
+def classified(context: JobContext, records: list[dict], refine_floor: str | None) -> list[dict]:
+    """Records classified as by ``singmap classify [--refine-floor F]`` (solver.pipeline)."""
+    if refine_floor is None:
+        return [classify_record(context.classifier, context.model, r) for r in records]
+    floor = float(refine_floor)
+    return [leaf for r in records
+            for leaf in refine_record(context.classifier, context.model, r, floor)]
