@@ -182,6 +182,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return JSONResponse({"status": "error", "redis": str(err)}, status_code=503)
         return Health(status="ok", redis="ok")
 
+    @app.exception_handler(RedisError)
+    def store_unavailable(_request: Request, err: RedisError) -> JSONResponse:
+        """503 (not 500) when Redis cannot be reached."""
+        return JSONResponse({"detail": f"job store unavailable: {err}"}, status_code=503)
+
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     return app
 

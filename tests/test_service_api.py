@@ -107,6 +107,8 @@ def test_healthz_reports_redis(client, service_settings):
                                             redis_url=f"redis://127.0.0.1:{free_port()}/0")))
     response = cut_off.get("/healthz")
     assert response.status_code == 503 and response.json()["status"] == "error"
+    response = cut_off.get("/v1/jobs/some-id")
+    assert response.status_code == 503 and "job store unavailable" in response.json()["detail"]
 
 
 def test_openapi_documents_the_contract(client):
