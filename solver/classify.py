@@ -25,7 +25,15 @@ from solver.model import CONFIG, build_system
 from solver.paver import Limits, Paver
 from solver.system import ExpandedSystem
 from solver.tests_spec import class_test, default_schedule, removes, spec
-from solver.witness import BOX_TOL, RESIDUAL_TOL, box_starts, find_point, polish, witness
+from solver.witness import (
+    BOX_TOL,
+    RESIDUAL_TOL,
+    box_starts,
+    clear_ranks,
+    find_point,
+    polish,
+    witness,
+)
 
 MAX_BOXES_PER_TEST = 2000
 WITNESS_STARTS = 4
@@ -148,7 +156,7 @@ class Classifier:
         q = x[: len(self.model.qnames)]
         inside = np.all(q >= q_lo - BOX_TOL) and np.all(q <= q_hi + BOX_TOL)
         cls, record = witness(self.model, q)
-        if inside and cls and record["residual"] < RESIDUAL_TOL:
+        if inside and cls and record["residual"] < RESIDUAL_TOL and clear_ranks(record):
             seen.setdefault(cls, record)
 
     def _search_witness(self, cls: Class, q_lo: np.ndarray, q_hi: np.ndarray, seen: dict) -> None:

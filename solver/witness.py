@@ -17,6 +17,7 @@ from solver.system import ExpandedSystem
 RESIDUAL_TOL = 1e-9
 BOX_TOL = 1e-9
 RANK_TOL = 1e-7
+SEPARATION = 1e3
 ITERATIONS = 30
 STALL_ITERATIONS = 12
 STALL_RESIDUAL = 1e-5
@@ -166,6 +167,19 @@ def witness(model, q: np.ndarray, tol: float = RANK_TOL) -> tuple[Class, dict]:
         "residual": float(np.max(np.abs(model.phi_at(q)), initial=0.0)),
         "q": {name: float(v) for name, v in zip(model.qnames, q, strict=True)},
         "singular_values": report["singular_values"],
+        "rank_threshold": report["threshold"],
         "gap": report["gap"],
     }
     return cls, record
+
+
+def clear_ranks(record: dict) -> bool:
+    """Whether every singular value of a witness is clearly zero or clearly not: none lies
+    between the rank threshold and ``SEPARATION`` times it (near a more degenerate point, where
+    Newton converges slowly, the numerical ranks are not trusted)."""
+    threshold = record["rank_threshold"]
+    return all(
+        v <= threshold or v >= SEPARATION * threshold
+        for values in record["singular_values"].values()
+        for v in values
+    )

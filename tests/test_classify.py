@@ -11,7 +11,7 @@ from solver.classify import Classifier
 from solver.model import FORWARD, build_system, compile_mechanism, load_mechanism
 from solver.paver import Paver
 from solver.tests_spec import removes, spec
-from solver.witness import box_starts, find_point, project, witness
+from solver.witness import box_starts, clear_ranks, find_point, project, witness
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "planar_2dof.json"
 ANGLES = ("tA", "tE", "tB", "tC", "tD", "tG")
@@ -226,3 +226,13 @@ def test_initial_candidates_are_the_classes_realisable_for_the_model(classifier)
     assert len(classifier.initial) == 19
     assert set(classifier.initial) < set(CLASSES)
     assert all(removes(t) for t in classifier.schedule)
+
+
+def test_witnesses_near_a_more_degenerate_point_are_not_trusted(model, classifier):
+    q = folded_four_bar()
+    assert clear_ranks(witness(model, q)[1])
+    near = q.copy()
+    near[8:10] = np.cos(np.pi + 1e-6), np.sin(np.pi + 1e-6)
+    near = project(classifier.config, near)
+    assert np.max(np.abs(near - q)) < 1e-5
+    assert not clear_ranks(witness(model, near)[1])
