@@ -1,8 +1,10 @@
 """Weyl certificates: proofs that a matrix keeps full rank over a whole box (THEORY.md §6).
 
 For ``q`` in a box with centre ``q0``, ``sigma_d(M(q)) >= sigma_d(M(q0)) - ||M(q) - M(q0)||_2``
-(Weyl), and ``||M(q) - M(q0)||_2`` is at most the Frobenius norm of the entrywise bound
-``max(|hi - M(q0)|, |M(q0) - lo|)`` of the interval enclosure ``[lo, hi]`` of ``M`` over the box.
+(Weyl), and ``||M(q) - M(q0)||_2 <= ||D||_2 <= ||D||_F`` for the entrywise bound
+``D = max(|hi - M(q0)|, |M(q0) - lo|)`` of the interval enclosure ``[lo, hi]`` of ``M`` over the
+box (the spectral norm is monotone on non-negative matrices and ``||A||_2 <= || |A| ||_2``); we
+use ``||D||_2``, which certifies about a quarter more boxes than ``||D||_F`` on the planar example.
 If the bound is positive for the ``d``-th singular value, where ``d`` is the number of columns
 (right kernel) or of rows (left kernel), the kernel is ``{0}`` everywhere in the box and any test
 with that kernel condition is empty.
@@ -21,15 +23,19 @@ def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> fl
     """A lower bound, over the box, of the singular value whose vanishing opens the kernel.
 
     Positive means the ``side`` kernel of every matrix in ``[lo, hi]`` is trivial.  The bound
-    is lowered by ``RELATIVE_MARGIN * ||M0||`` to cover the rounding of the SVD.
+    is lowered by ``RELATIVE_MARGIN * ||M0||`` (and ``||D||_2`` raised by that fraction) to cover
+    the rounding of the SVDs.
     """
     d = M0.shape[1] if side == "right" else M0.shape[0]
     if d == 0:
         return np.inf
     if d > min(M0.shape):
         return -np.inf
+    D = np.maximum(hi - M0, M0 - lo)
+    if not np.all(np.isfinite(D)):
+        return -np.inf
     sv = np.linalg.svd(M0, compute_uv=False)
-    perturbation = np.linalg.norm(np.maximum(hi - M0, M0 - lo))
+    perturbation = np.linalg.norm(D, 2) * (1.0 + RELATIVE_MARGIN)
     return float(sv[d - 1] - perturbation - RELATIVE_MARGIN * max(1.0, sv[0]))
 
 

@@ -74,6 +74,8 @@ def test_weyl_margin_is_a_lower_bound_of_the_smallest_singular_value():
         M = lo + rng.random((4, 4)) * (hi - lo)
         assert np.linalg.svd(M, compute_uv=False)[-1] >= bound
     assert weyl_margin(np.zeros((4, 6)), np.zeros((4, 6)), np.zeros((4, 6)), "right") == -np.inf
+    assert weyl_margin(M0, lo, np.full((4, 4), np.inf), "right") == -np.inf
+    assert weyl_margin(np.zeros((3, 0)), np.zeros((3, 0)), np.zeros((3, 0)), "right") == np.inf
 
 
 def test_weyl_proves_L_I_nonsingular_near_a_regular_configuration(model, classifier):
