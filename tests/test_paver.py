@@ -128,3 +128,32 @@ def test_first_solution_mode_stops_at_one_box() -> None:
     result = Paver(viviani()).run(0.01, limits=Limits(first_solution=True))
     assert len(result.solutions) == 1
     assert not result.complete
+
+
+def test_lp_shrink_narrows_the_initial_box() -> None:
+    system = viviani()
+    lo, hi = LPShrink(system).shrink(system.lo, system.hi)
+    assert hi[0] < 2.01 and lo[0] > -0.01  # x = 1 + cos t lies in [0, 2]
+    assert (lo <= viviani_points(200)).all() and (viviani_points(200) <= hi).all()
+
+
+def test_contractors_give_a_box_the_same_bounds_alone_or_in_a_batch() -> None:
+    system = viviani()
+    rng = np.random.default_rng(11)
+    lo, hi = random_boxes_around(viviani_points(40), system, rng, 0.3)
+    for contractor in (Propagation(system), Linearization(system)):
+        b_lo, b_hi, _ = contractor(lo, hi)
+        for k in range(len(lo)):
+            a_lo, a_hi, _ = contractor(lo[k : k + 1], hi[k : k + 1])
+            assert np.array_equal(a_lo[0], b_lo[k]) and np.array_equal(a_hi[0], b_hi[k])
+
+
+def test_lp_result_does_not_depend_on_earlier_boxes() -> None:
+    system = viviani()
+    rng = np.random.default_rng(5)
+    lo, hi = random_boxes_around(viviani_points(30), system, rng, 0.3)
+    fresh = [LPShrink(system).shrink(lo[k], hi[k]) for k in range(len(lo))]
+    reused = LPShrink(system)
+    for k in reversed(range(len(lo))):
+        a, b = reused.shrink(lo[k], hi[k]), fresh[k]
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])

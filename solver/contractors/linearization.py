@@ -23,6 +23,16 @@ EPS = 1e-11
 PIVOT_TOL = 1e-9
 
 
+def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Batched ``M v`` summed in an order fixed by the shapes of one box (not of the batch)."""
+    return (M * v[:, None, :]).sum(axis=-1)
+
+
+def _matmat(P: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """Batched ``P M`` with the same batch-independent summation order."""
+    return (P[:, :, :, None] * M[:, None, :, :]).sum(axis=2)
+
+
 def _definition_order(system: ExpandedSystem) -> list[tuple[int, int, int]]:
     """Definitions ``(k, i, j)`` (``j = -1`` for a square) sorted so factors come first."""
     pending = [(int(k), int(i), -1) for k, i in system.squares]
@@ -112,7 +122,7 @@ class Linearization:
         F = self.free
         T, t0, ec, er = self._forms(mid, rad)
         big = np.maximum(np.abs(lo), np.abs(hi))
-        er += EPS * (1.0 + np.abs(t0) + np.abs(ec) + np.einsum("knf,kf->kn", np.abs(T), big[:, F]))
+        er += EPS * (1.0 + np.abs(t0) + np.abs(ec) + _matvec(np.abs(T), big[:, F]))
         if len(self.A):
             lo, hi, empty = self._gauss_seidel(lo, hi, mid, rad, T, t0, ec, er)
         else:
@@ -121,8 +131,8 @@ class Linearization:
         D = self.defined
         f_mid, f_rad = 0.5 * (lo[:, F] + hi[:, F]), 0.5 * (hi[:, F] - lo[:, F])
         TD = T[:, D]
-        c = t0[:, D] + ec[:, D] + np.einsum("knf,kf->kn", TD, f_mid)
-        w = er[:, D] + np.einsum("knf,kf->kn", np.abs(TD), f_rad)
+        c = t0[:, D] + ec[:, D] + _matvec(TD, f_mid)
+        w = er[:, D] + _matvec(np.abs(TD), f_rad)
         w = w * (1.0 + EPS) + EPS * (1.0 + np.abs(c))
         lo[:, D] = np.maximum(lo[:, D], c - w)
         hi[:, D] = np.minimum(hi[:, D], c + w)
@@ -132,17 +142,17 @@ class Linearization:
         """Narrow the free variables with the preconditioned linear rows."""
         F = self.free
         A = self.A
-        M = np.einsum("rn,knf->krf", A, T)
-        c = self.b[None] - (t0 + ec) @ A.T
-        e = er @ np.abs(A.T)
-        g = c - np.einsum("krf,kf->kr", M, mid[:, F])
-        e += EPS * (1.0 + np.abs(c) + np.einsum("krf,kf->kr", np.abs(M), np.abs(mid[:, F])))
+        M = _matmat(np.broadcast_to(A, (len(T), *A.shape)), T)
+        c = self.b[None] - _matvec(A[None], t0 + ec)
+        e = _matvec(np.abs(A)[None], er)
+        g = c - _matvec(M, mid[:, F])
+        e += EPS * (1.0 + np.abs(c) + _matvec(np.abs(M), np.abs(mid[:, F])))
         P = self._preconditioner(M, rad[:, F])
-        G = np.einsum("kij,kjn->kin", P, M)
+        G = _matmat(P, M)
         absP = np.abs(P)
-        q_c = np.einsum("kij,kj->ki", P, g)
-        mag = np.abs(g) + np.einsum("krn,kn->kr", np.abs(M), rad[:, F])
-        q_r = np.einsum("kij,kj->ki", absP, e) + EPS * (1.0 + np.einsum("kij,kj->ki", absP, mag))
+        q_c = _matvec(P, g)
+        mag = np.abs(g) + _matvec(np.abs(M), rad[:, F])
+        q_r = _matvec(absP, e) + EPS * (1.0 + _matvec(absP, mag))
         # Row i: sum_j G_ij d_j in [q_c - q_r, q_c + q_r] with d_j = x_j - mid_j in [-rad_j, rad_j].
         t = np.abs(G) * rad[:, None, F]
         total = t.sum(axis=2)

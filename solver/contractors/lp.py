@@ -26,6 +26,7 @@ GRID = 2.0**-32
 _INF = highspy.kHighsInf
 
 
+
 def _outward_grid(lo: float, hi: float) -> tuple[float, float]:
     """Relax an LP bound pair by ``MARGIN`` and round it outward onto a fixed grid.
 
@@ -69,56 +70,65 @@ class LPShrink:
         self._build()
 
     def _build(self) -> None:
-        """Create columns and rows; relaxation rows get placeholder coefficients."""
-        s, h = self.system, self.h
-        n = s.n_x
-        h.addCols(n, np.zeros(n), s.lo.astype(float), s.hi.astype(float), 0,
-                  np.array([], dtype=np.int32), np.array([], dtype=np.int32), np.array([]))
+        """Lay out the row-wise matrix once; per box only the relaxation values change."""
+        s = self.system
+        index: list[np.ndarray] = []
         for r in range(self.n_lin):
-            (idx,) = np.nonzero(s.A[r])
-            h.addRow(s.b[r], s.b[r], len(idx), idx.astype(np.int32), s.A[r, idx])
-        for k, i in s.squares:
-            for _ in range(3):
-                h.addRow(-_INF, _INF, 2, np.array([k, i], dtype=np.int32), np.array([1.0, 1.0]))
-        for k, i, j in s.products:
-            for _ in range(4):
-                h.addRow(-_INF, _INF, 3, np.array([k, i, j], dtype=np.int32),
-                         np.array([1.0, 1.0, 1.0]))
+            index.append(np.nonzero(s.A[r])[0])
+        index += [np.array([k, i]) for k, i in s.squares for _ in range(3)]
+        index += [np.array([k, i, j]) for k, i, j in s.products for _ in range(4)]
+        lengths = np.array([len(ix) for ix in index], dtype=np.int32)
+        self.n_row = len(index)
+        self.start = np.r_[0, np.cumsum(lengths)[:-1]].astype(np.int32)
+        self.index = np.concatenate(index).astype(np.int32) if index else np.zeros(0, np.int32)
+        lin = [s.A[r, ix] for r, ix in enumerate(index[: self.n_lin])]
+        self.value = np.concatenate(lin + [np.ones(len(self.index) - sum(map(len, lin)))])
+        n_lin_nz = sum(map(len, lin))
+        # Positions, in value, of the bound-dependent coefficients.
+        self.sq_pos = n_lin_nz + 1 + 2 * np.arange(3 * self.n_sq).reshape(-1, 3)
+        base = n_lin_nz + 6 * self.n_sq
+        self.pr_pos = base + 3 * np.arange(4 * len(s.products)).reshape(-1, 4)
+        self.row_lo = np.r_[s.b, np.full(self.n_row - self.n_lin, -_INF)]
+        self.row_hi = np.r_[s.b, np.full(self.n_row - self.n_lin, _INF)]
+        self.cost = np.zeros(s.n_x)
+        self.integrality = np.zeros(s.n_x, dtype=np.int32)
         self.cost_col = 0
 
-    def _relax(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Set the relaxation rows for the box ``[lo, hi]``."""
-        s, h = self.system, self.h
-        r0 = self.n_lin
-        row_lo, row_hi = [], []
-        for t, (_k, i) in enumerate(s.squares):
+    def _pass_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Pass the LP of the box ``[lo, hi]``: bounds, tangents/secants, McCormick rows.
+
+        The whole model is passed anew so that its solution depends on the box alone, not on
+        the history of earlier boxes (which a chain of coefficient edits would carry along).
+        """
+        s, value, row_lo, row_hi = self.system, self.value, self.row_lo, self.row_hi
+        r = self.n_lin
+        if self.n_sq:
+            i = s.squares[:, 1]
             v, u = lo[i], hi[i]
-            r = r0 + 3 * t
-            h.changeCoeff(r, i, -2.0 * v)
-            h.changeCoeff(r + 1, i, -2.0 * u)
-            h.changeCoeff(r + 2, i, -(u + v))
-            row_lo += [-v * v, -u * u, -_INF]
-            row_hi += [_INF, _INF, -u * v]
-        r0 += 3 * self.n_sq
-        for t, (_k, i, j) in enumerate(s.products):
+            value[self.sq_pos] = -np.stack([2.0 * v, 2.0 * u, u + v], axis=1)
+            row_lo[r : r + 3 * self.n_sq] = np.stack([-v * v, -u * u, np.full_like(v, -_INF)],
+                                                     axis=1).ravel()
+            row_hi[r : r + 3 * self.n_sq] = np.stack([np.full_like(v, _INF),
+                                                     np.full_like(v, _INF), -u * v], axis=1).ravel()
+            r += 3 * self.n_sq
+        if len(s.products):
+            i, j = s.products[:, 1], s.products[:, 2]
             a, b, c, d = lo[i], hi[i], lo[j], hi[j]
-            r = r0 + 4 * t
             # x_k >= c x_i + a x_j - a c ; x_k >= d x_i + b x_j - b d
             # x_k <= d x_i + a x_j - a d ; x_k <= c x_i + b x_j - b c
-            for off, (ci, cj) in enumerate(((c, a), (d, b), (d, a), (c, b))):
-                h.changeCoeff(r + off, i, -ci)
-                h.changeCoeff(r + off, j, -cj)
-            row_lo += [-a * c, -b * d, -_INF, -_INF]
-            row_hi += [_INF, _INF, -a * d, -b * c]
-        n_rel = len(row_lo)
-        if n_rel:
-            rows = np.arange(self.n_lin, self.n_lin + n_rel, dtype=np.int32)
-            h.changeRowsBounds(n_rel, rows, np.array(row_lo), np.array(row_hi))
-
-    def _set_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Set all column bounds at once."""
-        n = self.system.n_x
-        self.h.changeColsBounds(n, np.arange(n, dtype=np.int32), lo, hi)
+            ci = np.stack([c, d, d, c], axis=1)
+            cj = np.stack([a, b, a, b], axis=1)
+            value[self.pr_pos + 1] = -ci
+            value[self.pr_pos + 2] = -cj
+            inf = np.full_like(a, _INF)
+            row_lo[r:] = np.stack([-a * c, -b * d, -inf, -inf], axis=1).ravel()
+            row_hi[r:] = np.stack([inf, inf, -a * d, -b * c], axis=1).ravel()
+        self.cost[:] = 0.0
+        self.cost_col = 0
+        status = self.h.passModel(s.n_x, self.n_row, len(self.index), 2, 1, 0.0, self.cost, lo, hi,
+                         row_lo, row_hi, self.start, self.index, value, self.integrality)
+        if status == highspy.HighsStatus.kError:
+            raise RuntimeError(f"HiGHS refused the LP of a box: {status}")
 
     def _solve(self, col: int, sense: float) -> tuple[str, float, np.ndarray | None]:
         """Optimise ``sense * x_col``; return status, optimum of ``x_col`` and the point."""
@@ -153,9 +163,7 @@ class LPShrink:
         ``min_width``.  A bound already attained by an earlier LP's optimal point needs no LP.
         """
         lo, hi = lo.copy(), hi.copy()
-        self.h.clearSolver()
-        self._set_bounds(lo, hi)
-        self._relax(lo, hi)
+        self._pass_box(lo, hi)
         n_y = self.system.n_y
         tol = 1e-9
         done_lo = np.zeros(n_y, dtype=bool)

@@ -26,8 +26,9 @@ class Propagation:
         rows, cols = np.nonzero(system.A)
         self.rows, self.cols, self.vals = rows, cols, system.A[rows, cols]
         self.b_nz = system.b[rows]
-        self.row_sum = np.zeros((len(rows), system.A.shape[0]))
-        self.row_sum[np.arange(len(rows)), rows] = 1.0
+        self.row_starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]]) if len(rows) else rows
+        self.row_of = np.zeros(system.A.shape[0], dtype=int)
+        self.row_of[np.unique(rows)] = np.arange(len(self.row_starts))
         self.lin_scatter = _Scatter(cols)
         self.squares = system.squares
         self.products = system.products
@@ -62,6 +63,14 @@ class Propagation:
             active[idx] = ~empty[idx] & (gain >= self.ratio)
         return lo, hi, empty
 
+    def _row_sums(self, terms: np.ndarray) -> np.ndarray:
+        """Per-row sums of per-nonzero terms, summed in a fixed order.
+
+        (A BLAS product would pick its summation order by batch size, and a box's bounds would
+        then depend on its batch mates.)
+        """
+        return np.add.reduceat(terms, self.row_starts, axis=1)[:, self.row_of]
+
     def _linear(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Narrow every variable with every linear row ``sum_j a_j x_j = b``."""
         if not len(self.vals):
@@ -69,8 +78,8 @@ class Propagation:
         a = self.vals
         p, q = a * lo[:, self.cols], a * hi[:, self.cols]
         t_lo, t_hi = np.minimum(p, q), np.maximum(p, q)
-        s_lo, s_hi = t_lo @ self.row_sum, t_hi @ self.row_sum
-        mag = (np.abs(t_lo) + np.abs(t_hi)) @ self.row_sum
+        s_lo, s_hi = self._row_sums(t_lo), self._row_sums(t_hi)
+        mag = self._row_sums(np.abs(t_lo) + np.abs(t_hi))
         rest_lo = s_lo[:, self.rows] - t_lo
         rest_hi = s_hi[:, self.rows] - t_hi
         r_lo, r_hi = _outward(self.b_nz - rest_hi, self.b_nz - rest_lo, mag[:, self.rows])
