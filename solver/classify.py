@@ -36,7 +36,7 @@ from solver.witness import (
 )
 
 MAX_BOXES_PER_TEST = 2000
-WITNESS_STARTS = 4
+WITNESS_STARTS = 2
 
 
 @dataclass
@@ -116,6 +116,7 @@ class Classifier:
         candidates = set(self.initial)
         tests: dict[str, str] = {}
         found: list[str] = []
+        from_centre: set[str] = set()
         seen: dict[Class, dict] = {}
         counts: Counter = Counter()
         for test in self.schedule:
@@ -127,6 +128,8 @@ class Classifier:
                 continue
             outcome = self.run_test(test, q_lo, q_hi, margins)
             tests[test] = outcome.result
+            if outcome.method != "weyl":
+                from_centre.add(test)
             counts[outcome.method] += 1
             if outcome.result == "E":
                 candidates -= removes(test)
@@ -134,11 +137,15 @@ class Classifier:
                 found.append(test)
                 if outcome.x is not None:
                     self._record(outcome.x, q_lo, q_hi, seen)
+        starts = box_starts(q_lo, q_hi, WITNESS_STARTS)
         searched: set[str] = set()
-        for cls in [c for c in self.initial if c in candidates and c not in seen]:
-            if class_test(cls) not in searched:
-                searched.add(class_test(cls))
-                self._search_witness(cls, q_lo, q_hi, seen)
+        for cls in [c for c in self.initial if c in candidates]:
+            test = class_test(cls)
+            if cls in seen or test in searched:
+                continue
+            searched.add(test)
+            fresh = starts[1:] if test in from_centre else starts
+            self._search_witness(cls, test, fresh, q_lo, q_hi, seen)
         confirmed = [c for c in self.initial if c in candidates and c in seen]
         counts["witness_conflicts"] = len(seen.keys() - candidates)
         counts["tests_run"] = sum(counts[m] for m in ("weyl", "newton", "paver", "paver_limit"))
@@ -159,12 +166,14 @@ class Classifier:
         if inside and cls and record["residual"] < RESIDUAL_TOL and clear_ranks(record):
             seen.setdefault(cls, record)
 
-    def _search_witness(self, cls: Class, q_lo: np.ndarray, q_hi: np.ndarray, seen: dict) -> None:
-        """Newton on the class-specific test from several starts; record whatever class it finds."""
-        test = class_test(cls)
+    def _search_witness(
+        self, cls: Class, test: str, starts: list, q_lo: np.ndarray, q_hi: np.ndarray, seen: dict
+    ) -> None:
+        """Newton on the class-specific test from the given starts until a point of ``cls`` turns
+        up; every point found is recorded with its own class."""
         system = self.system(test)
         box = system.box_from_q(q_lo, q_hi)
-        for q in box_starts(q_lo, q_hi, WITNESS_STARTS):
+        for q in starts:
             x = find_point(self.model, self.config, system, spec(test), box, [q])
             if x is not None:
                 self._record(x, q_lo, q_hi, seen)

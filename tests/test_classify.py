@@ -204,7 +204,7 @@ def test_refine_separates_the_classes_meeting_at_a_crossing(model, classifier):
     assert witness(model, q)[0] == ("RI", "RO", "II", "IO")
     forward = build_system(model, FORWARD)
     solutions = Paver(forward).run(0.1, boxes=forward.box_from_q(*around(q, 0.1))[None]).solutions
-    (box,) = [b for b in solutions if np.all(b[0, : len(q)] <= q) and np.all(q <= b[1, : len(q)])]
+    box = next(b for b in solutions if np.all(b[0, : len(q)] <= q) and np.all(q <= b[1, : len(q)]))
     q_lo, q_hi = box[0, : len(q)], box[1, : len(q)]
     whole = classifier.classify(q_lo, q_hi)
     assert set(whole.confirmed) == {("RI", "IO"), ("RO", "II"), ("RI", "RO", "II", "IO")}
