@@ -115,6 +115,16 @@ class Paver:
             active[idx] = ~empty[idx] & (after < RHO * before) & (after >= sigma)
         return lo, hi, empty
 
+    def _holds_solution(self, lo: np.ndarray, hi: np.ndarray, empty: np.ndarray,
+                        sigma: float) -> np.ndarray:
+        """Which small boxes of a batch visibly hold a solution: their LP pair is skipped."""
+        sizes = self.sizes(lo, hi)
+        small = ~empty & (sizes >= sigma) & (sizes < self.lp_factor * sigma)
+        solved = np.zeros(len(lo), dtype=bool)
+        if small.any():
+            solved[small] = self.linearize.holds_solution(lo[small], hi[small])
+        return solved
+
     def _contract_lp(self, lo: np.ndarray, hi: np.ndarray, sigma: float, stats: PaveStats):
         """LP-shrink a box (then the cheap contractors) until it stalls; ``None`` if empty.
 
@@ -155,6 +165,7 @@ class Paver:
             batch = [stack.pop() for _ in range(min(BATCH, len(stack)))]
             lo, hi, empty = self._cheap(np.stack([b[0] for b in batch]),
                                         np.stack([b[1] for b in batch]), sigma)
+            solved = self._holds_solution(lo, hi, empty, sigma)
             children: list[np.ndarray] = []
             for t in range(len(batch)):
                 if _limit_reached(limits, stats, t0, solutions):
@@ -165,7 +176,8 @@ class Paver:
                 if empty[t]:
                     stats.empty_by_propagation += 1
                     continue
-                box = self._contract_lp(lo[t], hi[t], sigma, stats)
+                box = (lo[t], hi[t]) if solved[t] else self._contract_lp(lo[t], hi[t], sigma,
+                                                                          stats)
                 if box is None:
                     continue
                 if float(self.sizes(*box)) < sigma:

@@ -87,6 +87,34 @@ class Linearization:
                             + rad[:, i] * rad[:, j])
         return T, t0, ec, er
 
+    def _lift(self, x: np.ndarray) -> None:
+        """Set every defined variable of points ``x`` from its definition, in place."""
+        for k, i, j in self.order:
+            x[:, k] = x[:, i] * (x[:, i] if j < 0 else x[:, j])
+
+    def holds_solution(self, lo: np.ndarray, hi: np.ndarray, iterations: int = 2,
+                       tol: float = 1e-6) -> np.ndarray:
+        """Which boxes hold a point solving every equation to ``tol`` (Newton from the middle).
+
+        Only used to skip an LP that could not empty such a box anyway; a box is never dropped
+        or kept on its account.
+        """
+        F = self.free
+        x = 0.5 * (lo + hi)
+        self._lift(x)
+        scale = (hi - lo)[:, F]
+        A = np.broadcast_to(self.A, (len(x), *self.A.shape))
+        zero = np.zeros_like(x)
+        for _ in range(iterations):
+            T = self._forms(x, zero)[0]
+            MD = _matmat(A, T) * scale[:, None, :]
+            r = self.b[None] - _matvec(A, x)
+            x[:, F] += scale * _matvec(np.linalg.pinv(MD), r)
+            self._lift(x)
+        r = self.b[None] - _matvec(A, x)
+        inside = np.all((x >= lo - tol) & (x <= hi + tol), axis=1)
+        return inside & (np.abs(r).max(axis=1, initial=0.0) < tol)
+
     @staticmethod
     def _preconditioner(M: np.ndarray, rad: np.ndarray) -> np.ndarray:
         """Gauss–Jordan row operations ``P`` that make ``P M`` unit on a set of pivot columns."""
