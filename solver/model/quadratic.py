@@ -9,26 +9,12 @@ or product variable, shared across equations.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
 
 import numpy as np
 
 from solver.model.poly import Poly, widen
 
 Factors = tuple[int, ...]
-
-
-@dataclass(frozen=True, eq=False)
-class Expanded:
-    """The pieces of an ExpandedSystem: variables with bounds, linear rows, definitions."""
-
-    names: tuple[str, ...]
-    lo: np.ndarray
-    hi: np.ndarray
-    A: np.ndarray
-    b: np.ndarray
-    squares: np.ndarray
-    products: np.ndarray
 
 
 def _factors(monomial: tuple[tuple[int, int], ...]) -> Factors:
@@ -110,8 +96,9 @@ def _reduce(polys: list[dict[Factors, float]], variables: _Variables) -> list[di
     return [{rewritten.get(f, f): c for f, c in p.items()} for p in polys]
 
 
-def expand(equations: list[Poly], names: list[str], lo: np.ndarray, hi: np.ndarray) -> Expanded:
-    """``equations = 0`` over variables ``names`` in ``[lo, hi]`` as an expanded linear form."""
+def expand(equations: list[Poly], names: list[str], lo: np.ndarray, hi: np.ndarray) -> dict:
+    """``equations = 0`` over variables ``names`` in ``[lo, hi]`` as an expanded linear form:
+    the ``names, lo, hi, A, b, squares, products`` fields of an ExpandedSystem."""
     variables = _Variables(names, lo, hi)
     polys = []
     for eq in equations:
@@ -141,7 +128,7 @@ def expand(equations: list[Poly], names: list[str], lo: np.ndarray, hi: np.ndarr
     keep = np.any(A != 0.0, axis=1) | (b != 0.0)
     squares = [(k, a) for (a, bb), k in variables.of_pair.items() if a == bb]
     products = [(k, a, bb) for (a, bb), k in variables.of_pair.items() if a != bb]
-    return Expanded(
+    return dict(
         names=tuple(variables.names),
         lo=np.array(variables.lo),
         hi=np.array(variables.hi),

@@ -131,16 +131,9 @@ def build_system(model: Model, spec: SystemSpec) -> ExpandedSystem:
                 d = symmetry_direction(len(xi))
                 equations.append(sum((float(dk) * x for dk, x in zip(d, xi, strict=True)),
                                      Poly()) - slack(f"slack({kernel.name})", 1.0))
-    ex = expand(equations, names, np.array(lo), np.array(hi))
     return ExpandedSystem(
-        names=ex.names,
+        **expand(equations, names, np.array(lo), np.array(hi)),
         n_y=n_y,
-        lo=ex.lo,
-        hi=ex.hi,
-        A=ex.A,
-        b=ex.b,
-        squares=ex.squares,
-        products=ex.products,
         n_q=model.n_q,
         xi_index=xi_index,
         source=spec.name,
