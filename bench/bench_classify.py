@@ -39,6 +39,7 @@ def main() -> None:
     parser.add_argument("--processes", type=int, default=1)
     parser.add_argument("--sample", type=int, default=0)
     args = parser.parse_args()
+    head = commit()
     model = compile_mechanism(load_mechanism(EXAMPLE))
     wall, cpu = time.perf_counter(), cpu_seconds()
     records, _ = solve(model, "singular", args.sigma, processes=args.processes)
@@ -63,7 +64,7 @@ def main() -> None:
     print("| commit | cores | processes | sigma | boxes | solve CPU s | solve wall s | "
           "classify CPU s | tests/box | by certificate | single candidate | note |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    print(f"| {commit()} | {os.cpu_count()} | {args.processes} | {args.sigma} | {len(records)} | "
+    print(f"| {head} | {os.cpu_count()} | {args.processes} | {args.sigma} | {len(records)} | "
           f"{solve_cpu:.1f} | {solve_wall:.1f} | {class_cpu:.1f} | "
           f"{tests / max(len(classified), 1):.2f} | {certified / max(tests, 1):.0%} | "
           f"{single:.0%} | {note}; classify wall {class_wall:.1f} s (1 process) |")

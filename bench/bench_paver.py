@@ -60,6 +60,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--jobs", default="viviani-0.05,viviani-0.01,forward-0.1,inverse-0.1")
     args = parser.parse_args()
+    head = commit()  # the code measured is the code imported now, not at print time
     print("| commit | cores | job | sigma | boxes | processed | LPs/box | ms/LP | wall s | CPU s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.jobs.split(","):
@@ -67,7 +68,7 @@ def main() -> None:
         r = runs[0]
         wall = statistics.median(x["wall"] for x in runs)
         cpu = statistics.median(x["cpu"] for x in runs)
-        print(f"| {commit()} | {os.cpu_count()} | {name} | {r['sigma']} | {r['boxes']} | "
+        print(f"| {head} | {os.cpu_count()} | {name} | {r['sigma']} | {r['boxes']} | "
               f"{r['processed']} | {r['lps'] / max(r['processed'], 1):.2f} | "
               f"{r['lp_ms']:.3f} | {wall:.2f} | {cpu:.2f} |", flush=True)
 
