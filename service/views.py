@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 
 from service.models import JobInfo, JobOptions, Progress
 from service.store import TERMINAL, JobStore
-from solver.io import record_key, result_document, summary
+from solver.io import iter_document, record_key, result_document, summary
 from solver.model import Model, compile_mechanism, load_mechanism
 
 WITH_BOXES = ("done", "truncated")
@@ -87,22 +87,4 @@ def result_stream(store: JobStore, job_id: str, job: dict[str, str]) -> Iterator
     stats = {"seconds": info.progress.elapsed_seconds, "service": info.progress.model_dump()}
     document = result_document(model_of(job), [], stats, float(job["sigma"]))
     document["summary"] = info.summary
-    return _document_chunks(document, store.ordered_records(job_id))
-
-
-def _document_chunks(document: dict, boxes: Iterable[str]) -> Iterator[str]:
-    """The document's JSON text in the layout of solver.io.iter_document, one box per line.
-
-    ``boxes`` are records already serialized (as stored), so no record is held in memory.
-    """
-    yield "{"
-    for k, (key, value) in enumerate(document.items()):
-        yield ("," if k else "") + "\n" + json.dumps(key) + ": "
-        if key == "boxes":
-            yield "["
-            for j, text in enumerate(boxes):
-                yield ("," if j else "") + "\n  " + text
-            yield "\n]"
-        else:
-            yield json.dumps(value)
-    yield "\n}\n"
+    return iter_document(document, store.ordered_records(job_id))

@@ -103,18 +103,26 @@ def result_document(model: Model, records: list[dict], stats: dict, sigma: float
     }
 
 
-def iter_document(document: dict) -> Iterator[str]:
-    """The document as JSON text chunks, one box per line (for files and HTTP streaming)."""
+def iter_document(document: dict, boxes: Iterable[str] | None = None) -> Iterator[str]:
+    """The document as JSON text chunks, one box per line (for files and HTTP streaming).
+
+    ``boxes``, if given, are the records already serialized (as the service stores them) and are
+    streamed in place of ``document["boxes"]``, so no record has to be held in memory.
+    """
     yield "{"
     for k, (key, value) in enumerate(document.items()):
         yield ("," if k else "") + "\n" + json.dumps(key) + ": "
-        if isinstance(value, list):
-            yield "["
-            for j, item in enumerate(value):
-                yield ("," if j else "") + "\n  " + json.dumps(item)
-            yield "\n]"
+        if key == "boxes" and boxes is not None:
+            items: Iterable[str] = boxes
+        elif isinstance(value, list):
+            items = map(json.dumps, value)
         else:
             yield json.dumps(value)
+            continue
+        yield "["
+        for j, text in enumerate(items):
+            yield ("," if j else "") + "\n  " + text
+        yield "\n]"
     yield "\n}\n"
 
 
