@@ -18,9 +18,9 @@ from pathlib import Path
 
 from bench_paver import commit
 
-from solver.classify import Classifier
+from solver.classify import CHEAP_METHODS, Classifier
 from solver.model import compile_mechanism, load_mechanism
-from solver.pipeline import classify_record, solve
+from solver.pipeline import classify_records, solve
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "planar_2dof.json"
 
@@ -50,7 +50,7 @@ def main() -> None:
         chosen = [records[int(k * step)] for k in range(args.sample)]
     classifier = Classifier(model, args.sigma)
     wall, cpu = time.perf_counter(), cpu_seconds()
-    classified = [classify_record(classifier, model, r) for r in chosen]
+    classified = classify_records(classifier, model, chosen)
     scale = len(records) / max(len(chosen), 1)
     class_wall = (time.perf_counter() - wall) * scale
     class_cpu = (cpu_seconds() - cpu) * scale
@@ -58,7 +58,7 @@ def main() -> None:
     for r in classified:
         stats.update({k: v for k, v in r["stats"].items() if isinstance(v, int | float)})
     tests = stats["tests_run"]
-    certified = stats["weyl"] + stats["newton"]
+    certified = sum(stats[m] for m in CHEAP_METHODS)
     single = sum(len(r["candidates"]) == 1 for r in classified) / max(len(classified), 1)
     note = f"sample {len(chosen)}, extrapolated" if chosen is not records else "all boxes"
     print("| commit | cores | processes | sigma | boxes | solve CPU s | solve wall s | "

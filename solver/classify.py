@@ -6,7 +6,8 @@ still remove a candidate and is not already known to be non-empty (a confirmed c
 with a found point implies its property).  Outcomes (THEORY.md §3):
 
 * ``E`` only from a complete method: a Weyl certificate that one of its kernel conditions has no
-  solution anywhere in the box, or a paver run that finished with no solution and no open box;
+  solution anywhere in the box, interval propagation emptying the box, or a paver run that
+  finished with no solution and no open box;
 * ``NE`` from Newton landing in the box, from a paver solution box, or from a paver run stopped
   by its limits (unknown counts as non-empty).
 """
@@ -32,10 +33,13 @@ from solver.witness import (
     clear_ranks,
     find_point,
     polish,
+    project,
     witness,
 )
 
 MAX_BOXES_PER_TEST = 2000
+CHEAP_METHODS = ("weyl", "propagation", "newton")
+METHODS = (*CHEAP_METHODS, "paver", "paver_limit")
 WITNESS_STARTS = 2
 
 
@@ -48,6 +52,35 @@ class BoxClass:
     confirmed: list[Class]
     witnesses: list[dict]
     stats: dict = field(default_factory=dict)
+
+
+@dataclass
+class Region:
+    """A box of model coordinates under classification and what is known of it so far.
+
+    Holds its Weyl margins, its Newton starts (the centre, then fixed points of the box, each
+    projected onto the configuration space at most once however many tests start from it), the
+    remaining candidates, the test outcomes, the tests shown non-empty and the witnesses seen.
+    """
+
+    q_lo: np.ndarray
+    q_hi: np.ndarray
+    margins: dict
+    config: ExpandedSystem
+    points: list[np.ndarray]
+    candidates: set[Class]
+    projected: dict[int, np.ndarray] = field(default_factory=dict)
+    tests: dict[str, str] = field(default_factory=dict)
+    found: list[str] = field(default_factory=list)
+    from_centre: set[str] = field(default_factory=set)
+    seen: dict[Class, dict] = field(default_factory=dict)
+    counts: Counter = field(default_factory=Counter)
+
+    def start(self, k: int) -> np.ndarray:
+        """The ``k``-th start projected onto the configuration space."""
+        if k not in self.projected:
+            self.projected[k] = project(self.config, self.points[k])
+        return self.projected[k]
 
 
 @dataclass
@@ -90,17 +123,46 @@ class Classifier:
             self._pavers[test] = Paver(self.system(test))
         return self._pavers[test]
 
-    def run_test(self, test: str, q_lo: np.ndarray, q_hi: np.ndarray, margins: dict) -> Outcome:
-        """Decide one test on a box: Weyl certificate, then Newton, then the paver."""
-        if certified_empty(spec(test).kernels, margins):
-            return Outcome("E", "weyl")
+    def region(self, q_lo: np.ndarray, q_hi: np.ndarray, margins: dict | None = None) -> Region:
+        """The box ``[q_lo, q_hi]`` with every class a candidate (margins computed unless given)."""
+        q_lo, q_hi = np.asarray(q_lo, float), np.asarray(q_hi, float)
+        if margins is None:
+            margins = box_margins(self.model, q_lo, q_hi)
+        points = box_starts(q_lo, q_hi, WITNESS_STARTS)
+        return Region(q_lo, q_hi, margins, self.config, points, set(self.initial))
+
+    def run_test(self, test: str, region: Region) -> Outcome:
+        """Decide one test on one box (see :meth:`run_tests`)."""
+        return self.run_tests(test, [region])[0]
+
+    def run_tests(self, test: str, regions: list[Region]) -> list[Outcome]:
+        """Decide one test on several boxes: Weyl certificates, interval propagation (one call
+        for all of them; a box's result does not depend on the others), Newton, the paver."""
+        outcomes: list[Outcome | None] = [
+            Outcome("E", "weyl") if certified_empty(spec(test).kernels, r.margins) else None
+            for r in regions
+        ]
+        undecided = [k for k, o in enumerate(outcomes) if o is None]
+        if undecided:
+            system, paver = self.system(test), self.paver(test)
+            boxes = np.stack([system.box_from_q(regions[k].q_lo, regions[k].q_hi)
+                              for k in undecided])
+            lo, hi, empty = paver.propagate(boxes[:, 0], boxes[:, 1])
+            for t, k in enumerate(undecided):
+                outcomes[k] = (Outcome("E", "propagation") if empty[t] else
+                               self._search(test, regions[k], boxes[t], np.stack([lo[t], hi[t]])))
+        return outcomes
+
+    def _search(self, test: str, region: Region, box: np.ndarray, contracted: np.ndarray
+                ) -> Outcome:
+        """Decide a test that no certificate decided: Newton from the box centre, then a
+        stop-at-first-solution paver run from the contracted box."""
         system = self.system(test)
-        box = system.box_from_q(q_lo, q_hi)
-        x = find_point(self.model, self.config, system, spec(test), box, box_starts(q_lo, q_hi, 1))
+        x = find_point(self.model, system, spec(test), box, [region.start(0)])
         if x is not None:
             return Outcome("NE", "newton", x)
         limits = Limits(first_solution=True, max_boxes=self.max_boxes_per_test)
-        result = self.paver(test).run(self.sigma, boxes=box[None], limits=limits)
+        result = self.paver(test).run(self.sigma, boxes=contracted[None], limits=limits)
         if len(result.solutions):
             start = result.solutions[0].mean(axis=0)
             return Outcome("NE", "paver", polish(system, box, start))
@@ -110,74 +172,91 @@ class Classifier:
 
     def classify(self, q_lo: np.ndarray, q_hi: np.ndarray) -> BoxClass:
         """Classify the configurations in the box ``[q_lo, q_hi]`` of model coordinates."""
+        return self.classify_many([(q_lo, q_hi)])[0]
+
+    def classify_many(self, boxes: list[tuple[np.ndarray, np.ndarray]]) -> list[BoxClass]:
+        """Classify several boxes, each test run on all the boxes that need it at once; every
+        box gets the classification it gets alone (``stats["seconds"]`` is its share)."""
         t0 = time.perf_counter()
-        q_lo, q_hi = np.asarray(q_lo, float), np.asarray(q_hi, float)
-        margins = box_margins(self.model, q_lo, q_hi)
-        candidates = set(self.initial)
-        tests: dict[str, str] = {}
-        found: list[str] = []
-        from_centre: set[str] = set()
-        seen: dict[Class, dict] = {}
-        counts: Counter = Counter()
+        regions = [self.region(q_lo, q_hi) for q_lo, q_hi in boxes]
         for test in self.schedule:
-            if not removes(test) & candidates:
-                continue
-            if any(removes(f) <= removes(test) for f in found) or seen.keys() & removes(test):
-                tests[test] = "NE"
-                counts["implied"] += 1
-                continue
-            outcome = self.run_test(test, q_lo, q_hi, margins)
-            tests[test] = outcome.result
-            if outcome.method != "weyl":
-                from_centre.add(test)
-            counts[outcome.method] += 1
-            if outcome.result == "E":
-                candidates -= removes(test)
-            elif outcome.method != "paver_limit":
-                found.append(test)
-                if outcome.x is not None:
-                    self._record(outcome.x, q_lo, q_hi, seen)
-        starts = box_starts(q_lo, q_hi, WITNESS_STARTS)
+            due = [r for r in regions if self._due(test, r)]
+            for region, outcome in zip(due, self.run_tests(test, due), strict=True):
+                self._apply(test, region, outcome)
+        for region in regions:
+            self._search_witnesses(region)
+        seconds = (time.perf_counter() - t0) / max(len(regions), 1)
+        return [self._result(region, seconds) for region in regions]
+
+    def _due(self, test: str, region: Region) -> bool:
+        """Whether a test must run on a box: it could remove a candidate and no earlier test
+        or witness already implies it is non-empty (then it is recorded as such)."""
+        if not removes(test) & region.candidates:
+            return False
+        if (any(removes(f) <= removes(test) for f in region.found)
+                or region.seen.keys() & removes(test)):
+            region.tests[test] = "NE"
+            region.counts["implied"] += 1
+            return False
+        return True
+
+    def _apply(self, test: str, region: Region, outcome: Outcome) -> None:
+        """Record a test's outcome on a box: remove classes, or keep the point it found."""
+        region.tests[test] = outcome.result
+        region.counts[outcome.method] += 1
+        if outcome.method not in ("weyl", "propagation"):
+            region.from_centre.add(test)
+        if outcome.result == "E":
+            region.candidates -= removes(test)
+        elif outcome.method != "paver_limit":
+            region.found.append(test)
+            if outcome.x is not None:
+                self._record(outcome.x, region)
+
+    def _search_witnesses(self, region: Region) -> None:
+        """Search a witness for every candidate not yet seen, one class-specific test each."""
         searched: set[str] = set()
-        for cls in [c for c in self.initial if c in candidates]:
+        for cls in [c for c in self.initial if c in region.candidates]:
             test = class_test(cls)
-            if cls in seen or test in searched:
+            if cls in region.seen or test in searched:
                 continue
             searched.add(test)
-            fresh = starts[1:] if test in from_centre else starts
-            self._search_witness(cls, test, fresh, q_lo, q_hi, seen)
-        confirmed = [c for c in self.initial if c in candidates and c in seen]
-        counts["witness_conflicts"] = len(seen.keys() - candidates)
-        counts["tests_run"] = sum(counts[m] for m in ("weyl", "newton", "paver", "paver_limit"))
-        counts["seconds"] = time.perf_counter() - t0
+            fresh = range(1 if test in region.from_centre else 0, WITNESS_STARTS)
+            self._search_witness(cls, test, fresh, region)
+
+    def _result(self, region: Region, seconds: float) -> BoxClass:
+        """The classification of a box once every test and witness search is done."""
+        counts = region.counts
+        confirmed = [c for c in self.initial if c in region.candidates and c in region.seen]
+        counts["witness_conflicts"] = len(region.seen.keys() - region.candidates)
+        counts["tests_run"] = sum(counts[m] for m in METHODS)
+        counts["seconds"] = seconds
         return BoxClass(
-            tests=tests,
-            candidates=[c for c in self.initial if c in candidates],
+            tests=region.tests,
+            candidates=[c for c in self.initial if c in region.candidates],
             confirmed=confirmed,
-            witnesses=[seen[c] for c in confirmed],
+            witnesses=[region.seen[c] for c in confirmed],
             stats=dict(counts),
         )
 
-    def _record(self, x: np.ndarray, q_lo: np.ndarray, q_hi: np.ndarray, seen: dict) -> None:
+    def _record(self, x: np.ndarray, region: Region) -> None:
         """Compute the class at a solution point and keep it as a witness if it is in the box."""
         q = x[: len(self.model.qnames)]
-        inside = np.all(q >= q_lo - BOX_TOL) and np.all(q <= q_hi + BOX_TOL)
+        inside = np.all(q >= region.q_lo - BOX_TOL) and np.all(q <= region.q_hi + BOX_TOL)
         cls, record = witness(self.model, q)
         if inside and cls and record["residual"] < RESIDUAL_TOL and clear_ranks(record):
-            seen.setdefault(cls, record)
+            region.seen.setdefault(cls, record)
 
-    def _search_witness(
-        self, cls: Class, test: str, starts: list, q_lo: np.ndarray, q_hi: np.ndarray, seen: dict
-    ) -> None:
-        """Newton on the class-specific test from the given starts until a point of ``cls`` turns
-        up; every point found is recorded with its own class."""
+    def _search_witness(self, cls: Class, test: str, starts: range, region: Region) -> None:
+        """Newton on the class-specific test from the region's starts until a point of ``cls``
+        turns up; every point found is recorded with its own class."""
         system = self.system(test)
-        box = system.box_from_q(q_lo, q_hi)
-        for q in starts:
-            x = find_point(self.model, self.config, system, spec(test), box, [q])
+        box = system.box_from_q(region.q_lo, region.q_hi)
+        for k in starts:
+            x = find_point(self.model, system, spec(test), box, [region.start(k)])
             if x is not None:
-                self._record(x, q_lo, q_hi, seen)
-                if cls in seen:
+                self._record(x, region)
+                if cls in region.seen:
                     return
 
     def refine(
@@ -201,8 +280,8 @@ class Classifier:
         left_hi, right_lo = q_hi.copy(), q_lo.copy()
         left_hi[j] = right_lo[j] = mid
         leaves = []
-        for lo, hi in ((q_lo, left_hi), (right_lo, q_hi)):
-            half = self.classify(lo, hi)
+        halves = ((q_lo, left_hi), (right_lo, q_hi))
+        for (lo, hi), half in zip(halves, self.classify_many(halves), strict=True):
             if half.candidates:
                 leaves += self._refine(lo, hi, half, floor)
         return leaves

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from solver.classify import CHEAP_METHODS
 from solver.io import (
     coordinate_ranges,
     q_bounds,
@@ -57,9 +58,11 @@ TASKS_PER_PROCESS = 2
 _worker: dict = {}
 
 
-def classify_record(classifier: Classifier, model: Model, record: dict) -> dict:
-    """The record with the classification of its box: tests, candidates, confirmed, witnesses."""
-    return _classified(record, classifier.classify(*q_bounds(model, record)))
+def classify_records(classifier: Classifier, model: Model, records: list[dict]) -> list[dict]:
+    """The records with the classifications of their boxes: tests, candidates, confirmed,
+    witnesses (classified together, each exactly as it would be alone)."""
+    results = classifier.classify_many([q_bounds(model, r) for r in records])
+    return [_classified(r, c) for r, c in zip(records, results, strict=True)]
 
 
 def refine_record(classifier: Classifier, model: Model, record: dict, floor: float) -> list[dict]:
@@ -157,7 +160,7 @@ def _classify_task(records: list[dict], refine_floor: float | None) -> list[dict
     """Classify records in this process (refining ambiguous boxes down to ``refine_floor``)."""
     classifier, model = _worker["classifier"], _worker["model"]
     if refine_floor is None:
-        return [classify_record(classifier, model, r) for r in records]
+        return classify_records(classifier, model, records)
     return [leaf for r in records for leaf in refine_record(classifier, model, r, refine_floor)]
 
 
@@ -290,7 +293,7 @@ def _classify_records(
         progress.update(min(len(records), (k + 1) * size), len(records))
     stats = _sum_stats(r["stats"] for r in classified)
     stats["cpu_seconds"] = stats.pop("seconds", 0.0)
-    stats["decided_by_certificates"] = stats.get("weyl", 0) + stats.get("newton", 0)
+    stats["decided_by_certificates"] = sum(stats.get(m, 0) for m in CHEAP_METHODS)
     stats["seconds"] = time.monotonic() - started
     progress.finish(f"{len(records)} boxes classified into {len(classified)}")
     return classified, stats

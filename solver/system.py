@@ -9,6 +9,7 @@ bisected and measured against ``sigma``.  The rest are auxiliaries (squares, pro
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -38,6 +39,32 @@ class ExpandedSystem:
     def initial_box(self) -> np.ndarray:
         """The initial box as a ``(2, n_x)`` array ``[lo; hi]``."""
         return np.stack([self.lo, self.hi])
+
+    @cached_property
+    def definition_levels(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The square and product definitions ``x_k = x_i x_j`` as index arrays ``(k, i, j)``,
+        grouped so that every group only reads variables set by earlier groups (or y)."""
+        defs = [(int(k), int(i), int(i)) for k, i in self.squares]
+        defs += [(int(k), int(i), int(j)) for k, i, j in self.products]
+        level = dict.fromkeys(range(self.n_x), 0)
+        for k, i, j in sorted(defs):
+            level[k] = 1 + max(level[i], level[j])
+        groups: dict[int, list] = {}
+        for d in defs:
+            groups.setdefault(level[d[0]], []).append(d)
+        return [tuple(np.array(c, int) for c in zip(*groups[g], strict=True))
+                for g in sorted(groups)]
+
+    @cached_property
+    def slack_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The auxiliaries that no definition sets (slacks) and the linear row that fixes each;
+        every such row holds one slack only, so all slacks are solved for at once."""
+        defined = set(self.squares[:, 0]) | set(self.products[:, 0])
+        cols = np.array([k for k in range(self.n_y, self.n_x) if k not in defined], int)
+        rows = np.array([np.flatnonzero(self.A[:, k])[0] for k in cols], int)
+        if len(cols) and np.any(np.count_nonzero(self.A[np.ix_(rows, cols)], axis=1) != 1):
+            raise ValueError("a linear row fixes more than one slack")
+        return cols, rows
 
     def box_from_q(self, q_lo: np.ndarray, q_hi: np.ndarray) -> np.ndarray:
         """The initial box restricted to model coordinates in ``[q_lo, q_hi]``."""

@@ -144,16 +144,15 @@ def project(config: ExpandedSystem, q: np.ndarray) -> np.ndarray:
 
 def find_point(
     model,
-    config: ExpandedSystem,
     system: ExpandedSystem,
     spec,
     box: np.ndarray,
-    starts: list[np.ndarray],
+    configurations: list[np.ndarray],
 ) -> np.ndarray | None:
-    """A solution of a test system inside ``box`` found by Newton from the given q starts, each
-    first projected onto the configuration space so that the xi start fits its matrices."""
-    for q in starts:
-        x = polish(system, box, start_point(model, system, spec, project(config, q)))
+    """A solution of a test system inside ``box`` found by Newton from configurations (points
+    already on the configuration space, see :func:`project`), so the xi start fits the matrices."""
+    for q in configurations:
+        x = polish(system, box, start_point(model, system, spec, q))
         if x is not None:
             return x
     return None

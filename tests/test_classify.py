@@ -10,7 +10,7 @@ from solver.classes import CLASSES
 from solver.classify import Classifier
 from solver.model import FORWARD, build_system, compile_mechanism, load_mechanism
 from solver.paver import Paver
-from solver.tests_spec import removes, spec
+from solver.tests_spec import class_test, removes, spec
 from solver.witness import box_starts, clear_ranks, find_point, project, witness
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "planar_2dof.json"
@@ -51,9 +51,8 @@ def singular_points(model, classifier):
     for test in ("T7", "T8"):
         system = classifier.system(test)
         for _ in range(30):
-            x = find_point(
-                model, classifier.config, system, spec(test), system.initial_box, [random_q(rng)]
-            )
+            start = project(classifier.config, random_q(rng))
+            x = find_point(model, system, spec(test), system.initial_box, [start])
             if x is not None:
                 q = x[: model.n_q]
                 found.setdefault(witness(model, q)[0], []).append(q)
@@ -99,7 +98,7 @@ def test_weyl_cannot_certify_around_a_forward_singular_configuration(model, sing
 def test_newton_shows_t8_non_empty_around_a_forward_singularity(classifier, singular_points):
     q = singular_points[("RO", "II")][0]
     q_lo, q_hi = around(q, 0.01)
-    outcome = classifier.run_test("T8", q_lo, q_hi, box_margins(classifier.model, q_lo, q_hi))
+    outcome = classifier.run_test("T8", classifier.region(q_lo, q_hi))
     assert (outcome.result, outcome.method) == ("NE", "newton")
     assert np.all(outcome.x[: len(q)] >= q_lo - 1e-9)
     assert np.all(outcome.x[: len(q)] <= q_hi + 1e-9)
@@ -166,14 +165,14 @@ def test_paver_decides_what_certificates_cannot(model, classifier, singular_poin
     q = singular_points[("RO", "II")][0]
     q_lo, q_hi = around(q, 0.05)
     no_certificates = {k: -np.inf for k in box_margins(model, q_lo, q_hi)}
-    outcome = classifier.run_test("T7", q_lo, q_hi, no_certificates)
-    assert (outcome.result, outcome.method) == ("E", "paver")
+    outcome = classifier.run_test("T7", classifier.region(q_lo, q_hi, no_certificates))
+    assert outcome.result == "E" and outcome.method in ("propagation", "paver")
 
 
 def test_a_paver_stopped_by_its_limits_answers_non_empty(model):
     starved = Classifier(model, SIGMA, max_boxes_per_test=2)
     margins = box_margins(model, model.q_lo, model.q_hi)
-    outcome = starved.run_test("T7", model.q_lo, model.q_hi, margins)
+    outcome = starved.run_test("T7", starved.region(model.q_lo, model.q_hi, margins))
     assert (outcome.result, outcome.method, outcome.x) == ("NE", "paver_limit", None)
 
 
@@ -197,9 +196,8 @@ ORANGE_DOT = [
 
 def test_refine_separates_the_classes_meeting_at_a_crossing(model, classifier):
     system = classifier.system("T7+T8")
-    x = find_point(
-        model, classifier.config, system, spec("T7+T8"), system.initial_box, [np.array(ORANGE_DOT)]
-    )
+    start = project(classifier.config, np.array(ORANGE_DOT))
+    x = find_point(model, system, spec("T7+T8"), system.initial_box, [start])
     q = x[: model.n_q]
     assert witness(model, q)[0] == ("RI", "RO", "II", "IO")
     forward = build_system(model, FORWARD)
@@ -238,3 +236,23 @@ def test_witnesses_near_a_more_degenerate_point_are_not_trusted(model, classifie
     near = project(classifier.config, near)
     assert np.max(np.abs(near - q)) < 1e-5
     assert not clear_ranks(witness(model, near)[1])
+
+
+def test_boxes_classified_together_get_their_classification_alone(classifier, singular_points):
+    boxes = [around(q, h) for points in singular_points.values() for q in points[:2]
+             for h in (0.01, 0.05)]
+    together = classifier.classify_many(boxes)
+    for (q_lo, q_hi), result in zip(boxes, together, strict=True):
+        alone = classifier.classify(q_lo, q_hi)
+        assert (result.tests, result.candidates, result.confirmed) == (
+            alone.tests, alone.candidates, alone.confirmed)
+        assert [w["q"] for w in result.witnesses] == [w["q"] for w in alone.witnesses]
+
+
+def test_propagation_empties_a_test_only_where_it_has_no_solution(model, classifier,
+                                                                  singular_points):
+    for cls, points in singular_points.items():
+        test = class_test(cls)
+        for q in points[:3]:
+            outcome = classifier.run_test(test, classifier.region(*around(q, 0.02)))
+            assert outcome.result == "NE", (cls, test, outcome.method)

@@ -11,7 +11,7 @@ from service.config import Settings
 from service.store import Outcome
 from solver.io import records_from_boxes
 from solver.paver import Limits
-from solver.pipeline import classify_record, refine_record
+from solver.pipeline import classify_records, refine_record
 from worker.context import JobContext
 from worker.lease import Lease
 from worker.records import stored
@@ -61,7 +61,7 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
 def classified(context: JobContext, records: list[dict], refine_floor: str | None) -> list[dict]:
     """Records classified as by ``singmap classify [--refine-floor F]`` (solver.pipeline)."""
     if refine_floor is None:
-        return [classify_record(context.classifier, context.model, r) for r in records]
+        return classify_records(context.classifier, context.model, records)
     floor = float(refine_floor)
     return [leaf for r in records
             for leaf in refine_record(context.classifier, context.model, r, floor)]

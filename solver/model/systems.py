@@ -145,14 +145,9 @@ def lift(system: ExpandedSystem, y: np.ndarray) -> np.ndarray:
     (linear) equations -- a consistent starting point for Newton or a check."""
     x = np.zeros(system.n_x)
     x[: system.n_y] = y
-    defs = [(int(k), int(i), int(i)) for k, i in system.squares]
-    defs += [(int(k), int(i), int(j)) for k, i, j in system.products]
-    for k, i, j in sorted(defs):
+    for k, i, j in system.definition_levels:
         x[k] = x[i] * x[j]
-    defined = set(system.squares[:, 0]) | set(system.products[:, 0])
-    for k in range(system.n_y, system.n_x):
-        if k not in defined:
-            row = int(np.flatnonzero(system.A[:, k])[0])
-            rest = system.A[row] @ x - system.A[row, k] * x[k]
-            x[k] = (system.b[row] - rest) / system.A[row, k]
+    cols, rows = system.slack_rows
+    if len(cols):
+        x[cols] = (system.b[rows] - system.A[rows] @ x) / system.A[rows, cols]
     return x
