@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from solver.model import CONFIG, FORWARD, INVERSE, build_system, compile_mechanism, load_mechanism
-from solver.paver import Paver
+from solver.paver import solve_paver
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 JOBS = {
@@ -35,7 +35,7 @@ def run_job(name: str) -> dict:
     path, spec, sigma = JOBS[name]
     system = build_system(compile_mechanism(load_mechanism(EXAMPLES / path)), spec)
     wall, cpu = time.perf_counter(), time.process_time()
-    result = Paver(system).run(sigma)
+    result = solve_paver(system).run(sigma)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     st = result.stats
     return {

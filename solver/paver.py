@@ -21,6 +21,7 @@ RHO = 0.9
 BATCH = 32
 MAX_CHEAP_ROUNDS = 8
 LP_FACTOR = 8.0
+KERNEL_LP_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -203,6 +204,16 @@ def _limit_reached(limits: Limits, stats: PaveStats, t0: float, solutions: list)
     if limits.max_boxes is not None and stats.boxes_processed >= limits.max_boxes:
         return True
     return limits.max_seconds is not None and time.perf_counter() - t0 >= limits.max_seconds
+
+
+def solve_paver(system: ExpandedSystem) -> Paver:
+    """The paver of a solve (CLI and workers alike): sigma is held against the model coordinates,
+    the mechanism's own variables, so a kernel vector need not be resolved to sigma; on systems
+    with kernel vectors full LP shrinks go down to ``KERNEL_LP_FACTOR * sigma``, where the
+    relaxed bilinear kernel equations make them pay (forward system at 0.1: 23 % fewer boxes
+    than with ``LP_FACTOR``, against 11 % on the configuration space for 2.6x the time)."""
+    kernels = system.n_y > system.n_q
+    return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR if kernels else LP_FACTOR)
 
 
 def pave(system: ExpandedSystem, sigma: float, boxes: np.ndarray | None = None,

@@ -37,7 +37,7 @@ from solver.model import (
     compile_mechanism,
     load_mechanism,
 )
-from solver.paver import Limits, Paver
+from solver.paver import Limits, solve_paver
 from solver.progress import Progress
 from solver.system import ExpandedSystem
 
@@ -141,7 +141,7 @@ def _init_worker(mechanism: dict, sources: tuple[str, ...], sigma: float, classi
     """Build, once per process, the model, a paver per system and the classifier."""
     model = compile_mechanism(load_mechanism(mechanism))
     _worker["model"] = model
-    _worker["pavers"] = {name: Paver(build_system(model, SPECS[name])) for name in sources}
+    _worker["pavers"] = {name: solve_paver(build_system(model, SPECS[name])) for name in sources}
     if classify:
         from solver.classify import Classifier  # only classification needs it
 

@@ -8,7 +8,7 @@ from test_model_compile import example, solve_config
 from test_model_systems import unit_null_vector
 
 from solver.model import FORWARD, INVERSE, build_system, lift
-from solver.paver import Paver
+from solver.paver import Paver, solve_paver
 
 SIGMA = 0.1
 
@@ -29,13 +29,21 @@ def singular_points(model, block: str, count: int) -> list[np.ndarray]:
     return points
 
 
-@pytest.mark.parametrize("lp_factor", [0.0, 8.0])
+PAVERS = {
+    "full LPs": lambda system: Paver(system, lp_factor=0.0),
+    "default": Paver,
+    "solve": solve_paver,
+}
+
+
+@pytest.mark.parametrize("paver_of", PAVERS.values(), ids=PAVERS.keys())
 @pytest.mark.parametrize("block", ["L_I", "L_O"])
-def test_known_singular_points_lie_in_solution_boxes(block: str, lp_factor: float) -> None:
-    """With full LP shrinks on every box (0) and with the default policy."""
+def test_known_singular_points_lie_in_solution_boxes(block: str, paver_of) -> None:
+    """With full LP shrinks on every box, with the default policy and with the solve's paver
+    (sigma on q only)."""
     model = example("planar_2dof")
     system = build_system(model, FORWARD if block == "L_I" else INVERSE)
-    paver = Paver(system, lp_factor=lp_factor)
+    paver = paver_of(system)
     rng = np.random.default_rng(3)
     for x in singular_points(model, block, 4):
         # A box of the q coordinates around the point (off-centre), xi free in [-1, 1].
@@ -49,5 +57,5 @@ def test_known_singular_points_lie_in_solution_boxes(block: str, lp_factor: floa
         sols = result.solutions[:, :, : system.n_y]
         inside = np.all((sols[:, 0] <= x[: system.n_y]) & (x[: system.n_y] <= sols[:, 1]), axis=1)
         assert inside.any(), "a singular configuration was lost"
-        widths = sols[:, 1] - sols[:, 0]
+        widths = sols[:, 1, : paver.n_split] - sols[:, 0, : paver.n_split]
         assert widths.max() < SIGMA

@@ -9,7 +9,7 @@ from functools import cached_property
 from typing import TYPE_CHECKING
 
 from solver.model import Model, build_system, compile_mechanism, load_mechanism
-from solver.paver import Paver
+from solver.paver import Paver, solve_paver
 from solver.pipeline import SPECS, SYSTEMS
 
 if TYPE_CHECKING:
@@ -41,7 +41,7 @@ class JobContext:
 def build_context(mechanism: dict, sigma: float, classify: bool) -> JobContext:
     """Compile a mechanism and build its systems (raises MechanismError for a bad one)."""
     model = compile_mechanism(load_mechanism(mechanism))
-    pavers = {source: Paver(build_system(model, SPECS[source])) for source in SOURCES}
+    pavers = {source: solve_paver(build_system(model, SPECS[source])) for source in SOURCES}
     return JobContext(model, sigma, classify, pavers)
 
 
