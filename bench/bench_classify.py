@@ -1,10 +1,10 @@
-"""Benchmark solving and classifying the paper's example; prints one markdown row per run.
+"""Benchmark solving and classifying a mechanism (the paper's example by default); a markdown row.
 
-    python bench/bench_classify.py --sigma 0.1 --processes 1 [--sample 400]
+    python bench/bench_classify.py --sigma 0.1 --processes 1 [--mechanism M.json] [-o result.json]
 
-The singular systems are solved in full.  With ``--sample K`` only K boxes (every
-len/K-th box of the sorted cover) are classified and the classification time is extrapolated to
-the whole cover; the row says so.  CPU seconds are this process's and its children's.
+Runs ``solver.pipeline.classify`` exactly as ``singmap classify`` does.  CPU seconds are those
+of this process and its worker processes (each phase's own counter for the split between
+solving and classifying); wall seconds are the phase's elapsed time.
 """
 
 from __future__ import annotations
@@ -13,14 +13,14 @@ import argparse
 import os
 import resource
 import time
-from collections import Counter
 from pathlib import Path
 
 from bench_paver import commit
 
-from solver.classify import CHEAP_METHODS, Classifier
+from solver.classify import CHEAP_METHODS
+from solver.io import iter_document
 from solver.model import compile_mechanism, load_mechanism
-from solver.pipeline import classify_records, solve
+from solver.pipeline import classify
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "planar_2dof.json"
 
@@ -33,41 +33,36 @@ def cpu_seconds() -> float:
 
 
 def main() -> None:
-    """Solve, classify (all or a sample) and print a markdown row."""
+    """Solve and classify, print a markdown row, optionally write the result document."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--mechanism", type=Path, default=EXAMPLE)
     parser.add_argument("--sigma", type=float, default=0.1)
     parser.add_argument("--processes", type=int, default=1)
-    parser.add_argument("--sample", type=int, default=0)
+    parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
     head = commit()
-    model = compile_mechanism(load_mechanism(EXAMPLE))
+    model = compile_mechanism(load_mechanism(args.mechanism))
     wall, cpu = time.perf_counter(), cpu_seconds()
-    records, _ = solve(model, "singular", args.sigma, processes=args.processes)
-    solve_wall, solve_cpu = time.perf_counter() - wall, cpu_seconds() - cpu
-    chosen = records
-    if args.sample and args.sample < len(records):
-        step = len(records) / args.sample
-        chosen = [records[int(k * step)] for k in range(args.sample)]
-    classifier = Classifier(model, args.sigma)
-    wall, cpu = time.perf_counter(), cpu_seconds()
-    classified = classify_records(classifier, model, chosen)
-    scale = len(records) / max(len(chosen), 1)
-    class_wall = (time.perf_counter() - wall) * scale
-    class_cpu = (cpu_seconds() - cpu) * scale
-    stats = Counter()
-    for r in classified:
-        stats.update({k: v for k, v in r["stats"].items() if isinstance(v, int | float)})
-    tests = stats["tests_run"]
-    certified = sum(stats[m] for m in CHEAP_METHODS)
-    single = sum(len(r["candidates"]) == 1 for r in classified) / max(len(classified), 1)
-    note = f"sample {len(chosen)}, extrapolated" if chosen is not records else "all boxes"
-    print("| commit | cores | processes | sigma | boxes | solve CPU s | solve wall s | "
-          "classify CPU s | tests/box | by certificate | single candidate | note |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    print(f"| {head} | {os.cpu_count()} | {args.processes} | {args.sigma} | {len(records)} | "
-          f"{solve_cpu:.1f} | {solve_wall:.1f} | {class_cpu:.1f} | "
-          f"{tests / max(len(classified), 1):.2f} | {certified / max(tests, 1):.0%} | "
-          f"{single:.0%} | {note}; classify wall {class_wall:.1f} s (1 process) |")
+    document = classify(model, args.sigma, processes=args.processes)
+    wall, cpu = time.perf_counter() - wall, cpu_seconds() - cpu
+    if args.output:
+        with args.output.open("w") as f:
+            f.writelines(iter_document(document))
+    solve, stats = document["stats"]["solve"], document["stats"]["classify"]
+    boxes = document["boxes"]
+    tests = stats.get("tests_run", 0)
+    cheap = sum(stats.get(m, 0) for m in CHEAP_METHODS)
+    single = sum(len(b["candidates"]) == 1 for b in boxes) / max(len(boxes), 1)
+    per_source = ", ".join(f"{s} {v['solution_boxes']}" for s, v in solve["systems"].items())
+    print("| commit | cores | mechanism | processes | sigma | boxes | solve CPU s | solve wall s | "
+          "classify CPU s | classify wall s | total CPU s | total wall s | tests/box | "
+          "decided without paver | single candidate |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print(f"| {head} | {os.cpu_count()} | {args.mechanism.name} | {args.processes} | "
+          f"{args.sigma} | {len(boxes)} ({per_source}) | {solve['cpu_seconds']:.1f} | "
+          f"{solve['seconds']:.1f} | {stats['cpu_seconds']:.1f} | {stats['seconds']:.1f} | "
+          f"{cpu:.1f} | {wall:.1f} | {tests / max(len(boxes), 1):.2f} | "
+          f"{cheap / max(tests, 1):.0%} | {single:.0%} |")
 
 
 if __name__ == "__main__":

@@ -206,7 +206,9 @@ def _solve_systems(
     processes: int,
     show_progress: bool,
 ) -> tuple[list[dict], dict]:
-    """Records and stats of every system of a run."""
+    """Records and stats of every system of a run (``seconds`` elapsed, ``cpu_seconds`` the
+    pavers' own time summed over processes)."""
+    started = time.monotonic()
     records: list[dict] = []
     per_source = {}
     for source, system in systems.items():
@@ -218,7 +220,8 @@ def _solve_systems(
         per_source[source] = {**stats, "solution_boxes": len(solutions), "open_boxes": open_boxes}
         progress.finish(f"{len(solutions)} boxes, {stats.get('boxes_processed', 0)} processed")
     totals = _sum_stats(per_source.values())
-    return records, {**totals, "complete": totals["open_boxes"] == 0, "systems": per_source}
+    return records, {**totals, "complete": totals["open_boxes"] == 0, "systems": per_source,
+                     "seconds": time.monotonic() - started}
 
 
 def _pave(
