@@ -92,12 +92,13 @@ def time_service(path: Path, sigma: float, processes: int) -> tuple[float, int]:
         return seconds, len(json.loads(output.read_text())["boxes"])
 
 
-def time_cli(path: Path, sigma: float, processes: int) -> tuple[float, int]:
-    """Seconds of the in-process pipeline (as ``singmap classify``), and its number of boxes."""
+def time_cli(path: Path, sigma: float, processes: int) -> tuple[float, int, dict]:
+    """Seconds of the in-process pipeline (as ``singmap classify``), its number of boxes, and
+    its stats (the solve's and the classification's own seconds)."""
     started = time.perf_counter()
     model = compile_mechanism(load_mechanism(path))
     document = pipeline.classify(model, sigma=sigma, processes=processes)
-    return time.perf_counter() - started, len(document["boxes"])
+    return time.perf_counter() - started, len(document["boxes"]), document["stats"]
 
 
 def main() -> None:
@@ -110,17 +111,19 @@ def main() -> None:
     if shutil.which("redis-server") is None:
         sys.exit("bench_service: redis-server is not on the PATH")
     print(f"{args.mechanism.name}, sigma {args.sigma}, {os.cpu_count()} cores\n")
-    print("| worker processes | service s | boxes | speed-up | CLI s | service overhead |")
+    print("| worker processes | service s | boxes | speed-up | CLI s (solve + classify) | "
+          "service overhead |")
     print("|---|---|---|---|---|---|")
     first = None
     for k in args.processes:
         seconds, boxes = time_service(args.mechanism, args.sigma, k)
-        cli_seconds, cli_boxes = time_cli(args.mechanism, args.sigma, k)
+        cli_seconds, cli_boxes, stats = time_cli(args.mechanism, args.sigma, k)
         if boxes != cli_boxes:
             sys.exit(f"bench_service: service gave {boxes} boxes, the CLI {cli_boxes}")
         first = first or seconds
-        print(f"| {k} | {seconds:.1f} | {boxes} | {first / seconds:.2f}x | {cli_seconds:.1f} | "
-              f"{100 * (seconds - cli_seconds) / cli_seconds:+.1f}% |", flush=True)
+        split = f"{stats['solve']['seconds']:.1f} + {stats['classify']['seconds']:.1f}"
+        print(f"| {k} | {seconds:.1f} | {boxes} | {first / seconds:.2f}x | {cli_seconds:.1f} "
+              f"({split}) | {100 * (seconds - cli_seconds) / cli_seconds:+.1f}% |", flush=True)
 
 
 if __name__ == "__main__":

@@ -56,7 +56,7 @@ def plot_result(document: dict, axes: list[str], output: str | Path) -> None:
     for record in document["boxes"]:
         groups[box_group(record)].append(record)
     order = sorted(groups, key=lambda g: (-len(groups[g]), g))
-    figure = Figure(figsize=(9, 7), layout="constrained")
+    figure = Figure(figsize=(15, 7), layout="constrained")
     FigureCanvasAgg(figure)
     plot = figure.add_subplot(projection="3d" if len(axes) == 3 else None)
     colours = matplotlib.colormaps["tab10" if len(order) <= 10 else "tab20"]
@@ -71,7 +71,7 @@ def plot_result(document: dict, axes: list[str], output: str | Path) -> None:
     for i, name in enumerate(axes):
         getattr(plot, f"set_{'xyz'[i]}lim")(every[:, 0, i].min(), every[:, 1, i].max())
         getattr(plot, f"set_{'xyz'[i]}label")(name)
-    plot.legend(handles=handles, loc="upper left", fontsize="small")
+    plot.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
     boxes = len(document["boxes"])
     plot.set_title(f"{document['mechanism']}: {boxes} boxes, sigma {document['sigma']}")
     figure.savefig(output, dpi=120)
