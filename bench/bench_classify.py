@@ -18,7 +18,7 @@ from pathlib import Path
 from bench_paver import commit
 
 from solver.classify import CHEAP_METHODS
-from solver.io import iter_document
+from solver.io import write_document
 from solver.model import compile_mechanism, load_mechanism
 from solver.pipeline import classify
 
@@ -46,8 +46,7 @@ def main() -> None:
     document = classify(model, args.sigma, processes=args.processes)
     wall, cpu = time.perf_counter() - wall, cpu_seconds() - cpu
     if args.output:
-        with args.output.open("w") as f:
-            f.writelines(iter_document(document))
+        write_document(args.output, document)
     solve, stats = document["stats"]["solve"], document["stats"]["classify"]
     boxes = document["boxes"]
     tests = stats.get("tests_run", 0)

@@ -4,7 +4,8 @@
 
 Starts a private redis-server, ``singmap serve`` (uvicorn) and a pool of K workers per run,
 submits the mechanism with ``submit --wait`` and times it up to the written result.json; then
-times ``solver.pipeline.classify`` with K processes on the same input. Prints a Markdown table
+times ``solver.pipeline.classify`` with K processes on the same input, up to its written
+result.json (what ``singmap classify -o`` does). Prints a Markdown table
 (speed-up against the first K, overhead against the CLI) for docs/benchmarks.md.
 """
 
@@ -29,6 +30,7 @@ import httpx
 from service.cli_commands import submit
 from service.config import Settings
 from solver import pipeline
+from solver.io import write_document
 from solver.model import compile_mechanism, load_mechanism
 
 START_SECONDS = 60.0
@@ -93,11 +95,14 @@ def time_service(path: Path, sigma: float, processes: int) -> tuple[float, int]:
 
 
 def time_cli(path: Path, sigma: float, processes: int) -> tuple[float, int, dict]:
-    """Seconds of the in-process pipeline (as ``singmap classify``), its number of boxes, and
-    its stats (the solve's and the classification's own seconds)."""
+    """Seconds of ``singmap classify -o result.json`` done in-process (the pipeline, then the
+    document written), its number of boxes, and its stats (the solve's and the classification's
+    own seconds)."""
     started = time.perf_counter()
     model = compile_mechanism(load_mechanism(path))
     document = pipeline.classify(model, sigma=sigma, processes=processes)
+    with tempfile.TemporaryDirectory() as tmp:
+        write_document(Path(tmp) / "result.json", document)
     return time.perf_counter() - started, len(document["boxes"]), document["stats"]
 
 
