@@ -22,6 +22,7 @@ BATCH = 32
 MAX_CHEAP_ROUNDS = 8
 LP_FACTOR = 8.0
 KERNEL_LP_FACTOR = 2.0
+KERNEL_LP_FLOOR = 0.2
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,8 @@ def bisect(box: np.ndarray, n_split: int) -> tuple[np.ndarray, np.ndarray]:
 class Paver:
     """Solve one system over boxes; keeps the system's contractors (and LP model) for reuse."""
 
-    def __init__(self, system: ExpandedSystem, measure: str = "y", lp_factor: float = LP_FACTOR):
+    def __init__(self, system: ExpandedSystem, measure: str = "y", lp_factor: float = LP_FACTOR,
+                 lp_floor: float = 0.0):
         """``measure`` says which variables are bisected and held against sigma: ``"y"`` all
         y variables (kernel vectors included), ``"q"`` only the model coordinates."""
         self.system = system
@@ -92,6 +94,11 @@ class Paver:
         self.linearize = Linearization(system)
         self.lp = LPShrink(system)
         self.lp_factor = lp_factor
+        self.lp_floor = lp_floor
+
+    def full_lp_width(self, sigma: float) -> float:
+        """Boxes at least this wide get full LP shrinks, narrower ones one LP pair."""
+        return max(self.lp_factor * sigma, self.lp_floor)
 
     def sizes(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Width of the widest splittable variable of each box."""
@@ -120,7 +127,7 @@ class Paver:
                         sigma: float) -> np.ndarray:
         """Which small boxes of a batch visibly hold a solution: their LP pair is skipped."""
         sizes = self.sizes(lo, hi)
-        small = ~empty & (sizes >= sigma) & (sizes < self.lp_factor * sigma)
+        small = ~empty & (sizes >= sigma) & (sizes < self.full_lp_width(sigma))
         solved = np.zeros(len(lo), dtype=bool)
         if small.any():
             solved[small] = self.linearize.holds_solution(lo[small], hi[small])
@@ -137,7 +144,7 @@ class Paver:
             size = float(self.sizes(lo, hi))
             if size < sigma:
                 return lo, hi
-            small = size < self.lp_factor * sigma
+            small = size < self.full_lp_width(sigma)
             lps, lp_seconds = self.lp.lps, self.lp.seconds
             shrunk = self.lp.shrink(lo, hi, min_width=0.5 * sigma, max_vars=1 if small else None)
             stats.lps += self.lp.lps - lps
@@ -209,11 +216,14 @@ def _limit_reached(limits: Limits, stats: PaveStats, t0: float, solutions: list)
 def solve_paver(system: ExpandedSystem) -> Paver:
     """The paver of a solve (CLI and workers alike): sigma is held against the model coordinates,
     the mechanism's own variables, so a kernel vector need not be resolved to sigma; on systems
-    with kernel vectors full LP shrinks go down to ``KERNEL_LP_FACTOR * sigma``, where the
-    relaxed bilinear kernel equations make them pay (forward system at 0.1: 23 % fewer boxes
-    than with ``LP_FACTOR``, against 11 % on the configuration space for 2.6x the time)."""
-    kernels = system.n_y > system.n_q
-    return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR if kernels else LP_FACTOR)
+    with kernel vectors full LP shrinks go down to ``KERNEL_LP_FACTOR * sigma`` but not below
+    boxes ``KERNEL_LP_FLOOR`` wide, where the relaxed bilinear kernel equations make them pay
+    (forward system at 0.1: 23 % fewer boxes than with ``LP_FACTOR``, against 1 % on the
+    configuration space for 2.6x the time; without the floor, the inverse system at 0.05 gave
+    every box of its fold surface a full shrink and did not finish in 46 minutes)."""
+    if system.n_y == system.n_q:
+        return Paver(system, measure="q")
+    return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR)
 
 
 def pave(system: ExpandedSystem, sigma: float, boxes: np.ndarray | None = None,
