@@ -42,18 +42,22 @@ class ExpandedSystem:
 
     @cached_property
     def definition_levels(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The square and product definitions ``x_k = x_i x_j`` as index arrays ``(k, i, j)``,
-        grouped so that every group only reads variables set by earlier groups (or y)."""
-        defs = [(int(k), int(i), int(i)) for k, i in self.squares]
-        defs += [(int(k), int(i), int(j)) for k, i, j in self.products]
-        level = dict.fromkeys(range(self.n_x), 0)
-        for k, i, j in sorted(defs):
-            level[k] = 1 + max(level[i], level[j])
-        groups: dict[int, list] = {}
-        for d in defs:
-            groups.setdefault(level[d[0]], []).append(d)
-        return [tuple(np.array(c, int) for c in zip(*groups[g], strict=True))
-                for g in sorted(groups)]
+        """The square and product definitions ``x_k = x_i x_j`` (``j = i`` for a square) as index
+        arrays ``(k, i, j)``, in waves: every wave only reads y and variables set by earlier
+        waves; within a wave, squares first, then products, each in the system's order."""
+        pending = [(int(k), int(i), int(i)) for k, i in self.squares]
+        pending += [(int(k), int(i), int(j)) for k, i, j in self.products]
+        defined = {d[0] for d in pending}
+        done: set[int] = set()
+        waves = []
+        while pending:
+            ready = [d for d in pending if all(f not in defined or f in done for f in d[1:])]
+            if not ready:
+                raise ValueError("cyclic definitions in the expanded system")
+            waves.append(tuple(np.array(c, int) for c in zip(*ready, strict=True)))
+            done |= {d[0] for d in ready}
+            pending = [d for d in pending if d[0] not in done]
+        return waves
 
     @cached_property
     def slack_rows(self) -> tuple[np.ndarray, np.ndarray]:

@@ -34,20 +34,11 @@ def _matmat(P: np.ndarray, M: np.ndarray) -> np.ndarray:
 
 
 def _definition_order(system: ExpandedSystem) -> list[tuple[int, int, int]]:
-    """Definitions ``(k, i, j)`` (``j = -1`` for a square) sorted so factors come first."""
-    pending = [(int(k), int(i), -1) for k, i in system.squares]
-    pending += [(int(k), int(i), int(j)) for k, i, j in system.products]
-    defined = {d[0] for d in pending}
-    done: set[int] = set()
-    order: list[tuple[int, int, int]] = []
-    while pending:
-        ready = [d for d in pending if all(f not in defined or f in done for f in d[1:] if f >= 0)]
-        if not ready:
-            raise ValueError("cyclic definitions in the expanded system")
-        order += ready
-        done |= {d[0] for d in ready}
-        pending = [d for d in pending if d[0] not in done]
-    return order
+    """Definitions ``(k, i, j)`` (``j = -1`` for a square) in dependency order, factors first
+    (the system's definition waves, flattened)."""
+    squares = set(system.squares[:, 0].tolist())
+    return [(int(k), int(i), -1 if int(k) in squares else int(j))
+            for wave in system.definition_levels for k, i, j in zip(*wave, strict=True)]
 
 
 class Linearization:
@@ -57,6 +48,7 @@ class Linearization:
         self.A = system.A
         self.b = system.b
         self.order = _definition_order(system)
+        self.levels = system.definition_levels
         defined = np.zeros(system.n_x, dtype=bool)
         defined[[d[0] for d in self.order]] = True
         self.free = np.nonzero(~defined)[0]
@@ -89,8 +81,8 @@ class Linearization:
 
     def _lift(self, x: np.ndarray) -> None:
         """Set every defined variable of points ``x`` from its definition, in place."""
-        for k, i, j in self.order:
-            x[:, k] = x[:, i] * (x[:, i] if j < 0 else x[:, j])
+        for k, i, j in self.levels:
+            x[:, k] = x[:, i] * x[:, j]
 
     def holds_solution(self, lo: np.ndarray, hi: np.ndarray, iterations: int = 2,
                        tol: float = 1e-6) -> np.ndarray:
