@@ -16,11 +16,10 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from multiprocessing import get_context
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from solver.classify import CHEAP_METHODS
+from solver.classify import CHEAP_METHODS, BoxClass, Classifier
 from solver.io import (
     coordinate_ranges,
     q_bounds,
@@ -40,9 +39,6 @@ from solver.model import (
 from solver.paver import Limits, solve_paver
 from solver.progress import Progress
 from solver.system import ExpandedSystem
-
-if TYPE_CHECKING:
-    from solver.classify import BoxClass, Classifier
 
 SPECS = {"config": CONFIG, "forward": FORWARD, "inverse": INVERSE}
 SYSTEMS = {
@@ -143,8 +139,6 @@ def _init_worker(mechanism: dict, sources: tuple[str, ...], sigma: float, classi
     _worker["model"] = model
     _worker["pavers"] = {name: solve_paver(build_system(model, SPECS[name])) for name in sources}
     if classify:
-        from solver.classify import Classifier  # only classification needs it
-
         _worker["classifier"] = Classifier(model, sigma)
 
 

@@ -6,14 +6,11 @@ import json
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
 
+from solver.classify import Classifier
 from solver.model import Model, build_system, compile_mechanism, load_mechanism
 from solver.paver import Paver, solve_paver
 from solver.pipeline import SPECS, SYSTEMS
-
-if TYPE_CHECKING:
-    from solver.classify import Classifier
 
 SOURCES = SYSTEMS["singular"]
 CACHE_SIZE = 4
@@ -33,8 +30,6 @@ class JobContext:
     @cached_property
     def classifier(self) -> Classifier:
         """The job's classifier (expensive: built only when a task has boxes to classify)."""
-        from solver.classify import Classifier
-
         return Classifier(self.model, self.sigma)
 
 
