@@ -5,8 +5,11 @@
 Starts a private redis-server, ``singmap serve`` (uvicorn) and a pool of K workers per run,
 submits the mechanism with ``submit --wait`` and times it up to the written result.json; then
 times ``solver.pipeline.classify`` with K processes on the same input, up to its written
-result.json (what ``singmap classify -o`` does). Prints a Markdown table
-(speed-up against the first K, overhead against the CLI) for docs/benchmarks.md.
+result.json (what ``singmap classify -o`` does). With ``--repeat R`` each pair runs R times,
+service and CLI alternating, so a drift of the host's speed hits both alike. Prints a Markdown
+table for docs/benchmarks.md: every run (with the worker pool's CPU seconds, tasks run and
+re-queued, and boxes processed by service and CLI, which tell extra work from a slower host),
+then the medians (speed-up against the first K, overhead against the CLI).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import os
 import shutil
 import signal
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -61,9 +65,21 @@ def wait_for(url: str) -> None:
         time.sleep(0.1)
 
 
+def group_cpu_seconds(pgid: int) -> float:
+    """User + system CPU seconds of the live processes of a process group (from /proc)."""
+    ticks = 0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError):
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[2]) == pgid:
+                ticks += int(fields[11]) + int(fields[12])
+    return ticks / os.sysconf("SC_CLK_TCK")
+
+
 @contextlib.contextmanager
-def service(processes: int, workdir: Path) -> Iterator[str]:
-    """A private Redis, API and K-process worker pool; yields the API's URL."""
+def service(processes: int, workdir: Path) -> Iterator[tuple[str, int]]:
+    """A private Redis, API and K-process worker pool; yields the API's URL and the pool's
+    process group."""
     redis_port, api_port = free_port(), free_port()
     env = {**os.environ, **Settings(redis_url=f"redis://127.0.0.1:{redis_port}/0").to_env()}
     procs = [spawn(["redis-server", "--port", str(redis_port), "--bind", "127.0.0.1",
@@ -75,7 +91,7 @@ def service(processes: int, workdir: Path) -> Iterator[str]:
         wait_for(f"{url}/healthz")
         code = f"from service.cli_commands import run_workers; run_workers({processes})"
         procs.append(spawn([sys.executable, "-c", code], env))
-        yield url
+        yield url, procs[-1].pid
     finally:
         for proc in reversed(procs):
             with contextlib.suppress(ProcessLookupError):
@@ -83,15 +99,19 @@ def service(processes: int, workdir: Path) -> Iterator[str]:
             proc.wait()
 
 
-def time_service(path: Path, sigma: float, processes: int) -> tuple[float, int]:
-    """Seconds from submit to a written result.json, and its number of boxes."""
-    with tempfile.TemporaryDirectory() as tmp, service(processes, Path(tmp)) as url:
+def time_service(path: Path, sigma: float, processes: int) -> tuple[float, int, dict, float]:
+    """Seconds from submit to a written result.json, its number of boxes, the job's progress
+    counters and the CPU seconds the worker pool spent on the job."""
+    with tempfile.TemporaryDirectory() as tmp, service(processes, Path(tmp)) as (url, pool):
         time.sleep(2.0)  # let the workers import and connect, as a running fleet would be
+        idle_cpu = group_cpu_seconds(pool)
         output = Path(tmp) / "result.json"
         started = time.perf_counter()
         submit(path, url, wait=True, output=output, options={"sigma": sigma})
         seconds = time.perf_counter() - started
-        return seconds, len(json.loads(output.read_text())["boxes"])
+        cpu = group_cpu_seconds(pool) - idle_cpu
+        document = json.loads(output.read_text())
+        return seconds, len(document["boxes"]), document["stats"]["service"], cpu
 
 
 def time_cli(path: Path, sigma: float, processes: int) -> tuple[float, int, dict]:
@@ -107,28 +127,49 @@ def time_cli(path: Path, sigma: float, processes: int) -> tuple[float, int, dict
 
 
 def main() -> None:
-    """Run the benchmark and print the table."""
+    """Run the benchmark and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("mechanism", type=Path)
     parser.add_argument("--sigma", type=float, default=0.05)
     parser.add_argument("--processes", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     if shutil.which("redis-server") is None:
         sys.exit("bench_service: redis-server is not on the PATH")
     print(f"{args.mechanism.name}, sigma {args.sigma}, {os.cpu_count()} cores\n")
-    print("| worker processes | service s | boxes | speed-up | CLI s (solve + classify) | "
-          "service overhead |")
-    print("|---|---|---|---|---|---|")
-    first = None
+    print("| worker processes | run | service s | worker CPU s | tasks (re-queued) | "
+          "boxes processed (service / CLI) | boxes | CLI s (solve + classify) | overhead |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    medians = {}
     for k in args.processes:
-        seconds, boxes = time_service(args.mechanism, args.sigma, k)
-        cli_seconds, cli_boxes, stats = time_cli(args.mechanism, args.sigma, k)
-        if boxes != cli_boxes:
-            sys.exit(f"bench_service: service gave {boxes} boxes, the CLI {cli_boxes}")
-        first = first or seconds
-        split = f"{stats['solve']['seconds']:.1f} + {stats['classify']['seconds']:.1f}"
-        print(f"| {k} | {seconds:.1f} | {boxes} | {first / seconds:.2f}x | {cli_seconds:.1f} "
-              f"({split}) | {100 * (seconds - cli_seconds) / cli_seconds:+.1f}% |", flush=True)
+        service_runs, cli_runs = [], []
+        for run in range(1, args.repeat + 1):
+            seconds, boxes, progress, cpu = time_service(args.mechanism, args.sigma, k)
+            cli_seconds, cli_boxes, stats = time_cli(args.mechanism, args.sigma, k)
+            if boxes != cli_boxes:
+                sys.exit(f"bench_service: service gave {boxes} boxes, the CLI {cli_boxes}")
+            service_runs.append(seconds)
+            cli_runs.append(cli_seconds)
+            split = f"{stats['solve']['seconds']:.1f} + {stats['classify']['seconds']:.1f}"
+            tasks = f"{progress['tasks_done']} ({progress['tasks_requeued']})"
+            processed = f"{progress['boxes_processed']} / {stats['solve']['boxes_processed']}"
+            print(f"| {k} | {run} | {seconds:.1f} | {cpu:.1f} | {tasks} | {processed} | {boxes} "
+                  f"| {cli_seconds:.1f} ({split}) | {overhead(seconds, cli_seconds)} |",
+                  flush=True)
+        medians[k] = statistics.median(service_runs), statistics.median(cli_runs)
+    first = medians[args.processes[0]][0]
+    print(f"\nMedians of {args.repeat} run(s):\n")
+    print("| worker processes | service s | speed-up | CLI s | CLI speed-up | overhead |")
+    print("|---|---|---|---|---|---|")
+    first_cli = medians[args.processes[0]][1]
+    for k, (seconds, cli_seconds) in medians.items():
+        print(f"| {k} | {seconds:.1f} | {first / seconds:.2f}x | {cli_seconds:.1f} | "
+              f"{first_cli / cli_seconds:.2f}x | {overhead(seconds, cli_seconds)} |")
+
+
+def overhead(seconds: float, cli_seconds: float) -> str:
+    """The service's time over the CLI's, as a signed percentage."""
+    return f"{100 * (seconds - cli_seconds) / cli_seconds:+.1f} %"
 
 
 if __name__ == "__main__":

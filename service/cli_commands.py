@@ -56,9 +56,9 @@ def submit(path: str | Path, url: str, wait: bool = False, output: str | Path = 
         if info["status"] not in ("done", "truncated"):
             raise ServiceError(f"{url.rstrip('/')}{location}",
                                f"job {info['status']}: {info.get('error') or 'no result'}")
-        with http.stream("GET", f"{location}/result") as result, open(output, "w") as out:
+        with http.stream("GET", f"{location}/result") as result, open(output, "wb") as out:
             _check(result, f"{location}/result")
-            for chunk in result.iter_text():
+            for chunk in result.iter_bytes():
                 out.write(chunk)
         print(f"singmap: job {info['status']}: {info['progress']['boxes_found']} boxes, "
               f"wrote {output}")

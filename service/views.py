@@ -11,6 +11,7 @@ from service.store import TERMINAL, JobStore
 from solver.io import iter_document, record_key, result_document, summary
 from solver.model import Model, compile_mechanism, load_mechanism
 
+STREAM_CHUNK = 1 << 20
 WITH_BOXES = ("done", "truncated")
 SUMMARY_FIELDS = ("source", "candidates", "confirmed")
 
@@ -87,4 +88,19 @@ def result_stream(store: JobStore, job_id: str, job: dict[str, str]) -> Iterator
     stats = {"seconds": info.progress.elapsed_seconds, "service": info.progress.model_dump()}
     document = result_document(model_of(job), [], stats, float(job["sigma"]))
     document["summary"] = info.summary
-    return iter_document(document, store.ordered_records(job_id))
+    return joined(iter_document(document, store.ordered_records(job_id)))
+
+
+def joined(chunks: Iterator[str], size: int = STREAM_CHUNK) -> Iterator[str]:
+    """The same text in pieces of about ``size`` characters (one HTTP chunk, and one hop
+    to the thread that reads Redis, per piece instead of per box)."""
+    pending: list[str] = []
+    length = 0
+    for chunk in chunks:
+        pending.append(chunk)
+        length += len(chunk)
+        if length >= size:
+            yield "".join(pending)
+            pending, length = [], 0
+    if pending:
+        yield "".join(pending)
