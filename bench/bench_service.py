@@ -5,9 +5,9 @@
 Starts a private redis-server, ``singmap serve`` (uvicorn) and a pool of K workers per run,
 submits the mechanism with ``submit --wait`` and times it up to the written result.json; then
 times ``solver.pipeline.classify`` with K processes on the same input, up to its written
-result.json (what ``singmap classify -o`` does). With ``--repeat R`` each pair runs R times,
-service and CLI alternating, so a drift of the host's speed hits both alike. Prints a Markdown
-table for docs/benchmarks.md: every run (with the worker pool's CPU seconds, tasks run and
+result.json (what ``singmap classify -o`` does). With ``--repeat R`` the whole round (every K,
+service then CLI) runs R times, so a drift of the host's speed hits all of them alike. Prints a
+Markdown table for docs/benchmarks.md: every run (with the worker pool's CPU seconds, tasks run and
 re-queued, and boxes processed by service and CLI, which tell extra work from a slower host),
 then the medians (speed-up against the first K, overhead against the CLI).
 """
@@ -140,23 +140,22 @@ def main() -> None:
     print("| worker processes | run | service s | worker CPU s | tasks (re-queued) | "
           "boxes processed (service / CLI) | boxes | CLI s (solve + classify) | overhead |")
     print("|---|---|---|---|---|---|---|---|---|")
-    medians = {}
-    for k in args.processes:
-        service_runs, cli_runs = [], []
-        for run in range(1, args.repeat + 1):
+    runs: dict[int, list[tuple[float, float]]] = {k: [] for k in args.processes}
+    for run in range(1, args.repeat + 1):
+        for k in args.processes:
             seconds, boxes, progress, cpu = time_service(args.mechanism, args.sigma, k)
             cli_seconds, cli_boxes, stats = time_cli(args.mechanism, args.sigma, k)
             if boxes != cli_boxes:
                 sys.exit(f"bench_service: service gave {boxes} boxes, the CLI {cli_boxes}")
-            service_runs.append(seconds)
-            cli_runs.append(cli_seconds)
+            runs[k].append((seconds, cli_seconds))
             split = f"{stats['solve']['seconds']:.1f} + {stats['classify']['seconds']:.1f}"
             tasks = f"{progress['tasks_done']} ({progress['tasks_requeued']})"
             processed = f"{progress['boxes_processed']} / {stats['solve']['boxes_processed']}"
             print(f"| {k} | {run} | {seconds:.1f} | {cpu:.1f} | {tasks} | {processed} | {boxes} "
                   f"| {cli_seconds:.1f} ({split}) | {overhead(seconds, cli_seconds)} |",
                   flush=True)
-        medians[k] = statistics.median(service_runs), statistics.median(cli_runs)
+    medians = {k: tuple(statistics.median(column) for column in zip(*pairs, strict=True))
+               for k, pairs in runs.items()}
     first = medians[args.processes[0]][0]
     print(f"\nMedians of {args.repeat} run(s):\n")
     print("| worker processes | service s | speed-up | CLI s | CLI speed-up | overhead |")

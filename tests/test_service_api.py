@@ -9,7 +9,7 @@ from fastapi.testclient import TestClient
 from service_support import free_port, mechanism, submit
 
 from service.app import create_app
-from service.views import status_of
+from service.views import joined, status_of
 
 
 def detail(response) -> list[dict]:
@@ -136,3 +136,11 @@ def test_job_ids_are_unguessable(client):
 ])
 def test_public_status(stored, pending, phases, shown):
     assert status_of({"status": stored, "pending": str(pending)}, phases) == shown
+
+
+@pytest.mark.parametrize("size", [1, 7, 10, 1000])
+def test_joined_pieces_keep_every_character(size):
+    chunks = [f"box {k}," * (k % 5) for k in range(40)]
+    pieces = list(joined(iter(chunks), size))
+    assert "".join(pieces) == "".join(chunks)
+    assert all(len(p) >= size for p in pieces[:-1])
