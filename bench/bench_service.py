@@ -3,13 +3,15 @@
     python bench/bench_service.py examples/planar_2dof.json --sigma 0.05 --processes 1 2
 
 Starts a private redis-server, ``singmap serve`` (uvicorn) and a pool of K workers per run,
-submits the mechanism with ``submit --wait`` and times it up to the written result.json; then
+submits the mechanism with ``submit --wait`` and times it up to the written result.json; and
 times ``solver.pipeline.classify`` with K processes on the same input, up to its written
 result.json (what ``singmap classify -o`` does). With ``--repeat R`` the whole round (every K,
-service then CLI) runs R times, so a drift of the host's speed hits all of them alike. Prints a
-Markdown table for docs/benchmarks.md: every run (with the worker pool's CPU seconds, tasks run and
-re-queued, and boxes processed by service and CLI, which tell extra work from a slower host),
-then the medians (speed-up against the first K, overhead against the CLI).
+service and CLI) runs R times; odd rounds run the service first, even rounds the CLI first, so
+a steady drift of the host's speed favours neither. Before each timed run a fixed pure-Python
+loop is timed (the probe), which shows how fast the host was. Prints a Markdown table for
+docs/benchmarks.md: every run (with the CPU seconds of the worker pool, Redis and the API, tasks
+run and re-queued, and boxes processed by service and CLI, which tell extra work from a slower
+host), then the medians (speed-up against the first K, overhead against the CLI).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from solver.io import write_document
 from solver.model import compile_mechanism, load_mechanism
 
 START_SECONDS = 60.0
+PROBE_LOOPS = 2_000_000
 
 
 def free_port() -> int:
@@ -78,8 +81,8 @@ def group_cpu_seconds(pgid: int) -> float:
 
 @contextlib.contextmanager
 def service(processes: int, workdir: Path) -> Iterator[tuple[str, int]]:
-    """A private Redis, API and K-process worker pool; yields the API's URL and the pool's
-    process group."""
+    """A private Redis, API and K-process worker pool; yields the API's URL and the process
+    groups of Redis, the API and the pool."""
     redis_port, api_port = free_port(), free_port()
     env = {**os.environ, **Settings(redis_url=f"redis://127.0.0.1:{redis_port}/0").to_env()}
     procs = [spawn(["redis-server", "--port", str(redis_port), "--bind", "127.0.0.1",
@@ -91,7 +94,7 @@ def service(processes: int, workdir: Path) -> Iterator[tuple[str, int]]:
         wait_for(f"{url}/healthz")
         code = f"from service.cli_commands import run_workers; run_workers({processes})"
         procs.append(spawn([sys.executable, "-c", code], env))
-        yield url, procs[-1].pid
+        yield url, [proc.pid for proc in procs]
     finally:
         for proc in reversed(procs):
             with contextlib.suppress(ProcessLookupError):
@@ -99,17 +102,19 @@ def service(processes: int, workdir: Path) -> Iterator[tuple[str, int]]:
             proc.wait()
 
 
-def time_service(path: Path, sigma: float, processes: int) -> tuple[float, int, dict, float]:
+def time_service(path: Path, sigma: float,
+                 processes: int) -> tuple[float, int, dict, list[float]]:
     """Seconds from submit to a written result.json, its number of boxes, the job's progress
-    counters and the CPU seconds the worker pool spent on the job."""
-    with tempfile.TemporaryDirectory() as tmp, service(processes, Path(tmp)) as (url, pool):
+    counters and the CPU seconds Redis, the API and the worker pool spent on the job."""
+    with tempfile.TemporaryDirectory() as tmp, service(processes, Path(tmp)) as (url, groups):
         time.sleep(2.0)  # let the workers import and connect, as a running fleet would be
-        idle_cpu = group_cpu_seconds(pool)
+        idle_cpu = [group_cpu_seconds(group) for group in groups]
         output = Path(tmp) / "result.json"
         started = time.perf_counter()
         submit(path, url, wait=True, output=output, options={"sigma": sigma})
         seconds = time.perf_counter() - started
-        cpu = group_cpu_seconds(pool) - idle_cpu
+        cpu = [group_cpu_seconds(group) - idle for group, idle in zip(groups, idle_cpu,
+                                                                      strict=True)]
         document = json.loads(output.read_text())
         return seconds, len(document["boxes"]), document["stats"]["service"], cpu
 
@@ -137,21 +142,34 @@ def main() -> None:
     if shutil.which("redis-server") is None:
         sys.exit("bench_service: redis-server is not on the PATH")
     print(f"{args.mechanism.name}, sigma {args.sigma}, {os.cpu_count()} cores\n")
-    print("| worker processes | run | service s | worker CPU s | tasks (re-queued) | "
-          "boxes processed (service / CLI) | boxes | CLI s (solve + classify) | overhead |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| worker processes | run | order | probe s (service / CLI) | service s | "
+          "worker CPU s | Redis + API CPU s | "
+          "tasks (re-queued) | boxes processed (service / CLI) | boxes | "
+          "CLI s (solve + classify) | overhead |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     runs: dict[int, list[tuple[float, float]]] = {k: [] for k in args.processes}
     for run in range(1, args.repeat + 1):
         for k in args.processes:
-            seconds, boxes, progress, cpu = time_service(args.mechanism, args.sigma, k)
+            cli_first = run % 2 == 0
+            service_probe, service_run = probe_seconds(), None
+            if not cli_first:
+                service_run = time_service(args.mechanism, args.sigma, k)
+            cli_probe = probe_seconds()
             cli_seconds, cli_boxes, stats = time_cli(args.mechanism, args.sigma, k)
+            if cli_first:
+                service_probe = probe_seconds()
+                service_run = time_service(args.mechanism, args.sigma, k)
+            seconds, boxes, progress, (redis_cpu, api_cpu, cpu) = service_run
             if boxes != cli_boxes:
                 sys.exit(f"bench_service: service gave {boxes} boxes, the CLI {cli_boxes}")
             runs[k].append((seconds, cli_seconds))
             split = f"{stats['solve']['seconds']:.1f} + {stats['classify']['seconds']:.1f}"
             tasks = f"{progress['tasks_done']} ({progress['tasks_requeued']})"
             processed = f"{progress['boxes_processed']} / {stats['solve']['boxes_processed']}"
-            print(f"| {k} | {run} | {seconds:.1f} | {cpu:.1f} | {tasks} | {processed} | {boxes} "
+            order = "CLI, service" if cli_first else "service, CLI"
+            print(f"| {k} | {run} | {order} | {service_probe:.2f} / {cli_probe:.2f} "
+                  f"| {seconds:.1f} | {cpu:.1f} | {redis_cpu:.1f} + {api_cpu:.1f} "
+                  f"| {tasks} | {processed} | {boxes} "
                   f"| {cli_seconds:.1f} ({split}) | {overhead(seconds, cli_seconds)} |",
                   flush=True)
     medians = {k: tuple(statistics.median(column) for column in zip(*pairs, strict=True))
@@ -164,6 +182,15 @@ def main() -> None:
     for k, (seconds, cli_seconds) in medians.items():
         print(f"| {k} | {seconds:.1f} | {first / seconds:.2f}x | {cli_seconds:.1f} | "
               f"{first_cli / cli_seconds:.2f}x | {overhead(seconds, cli_seconds)} |")
+
+
+def probe_seconds() -> float:
+    """Seconds of a fixed pure-Python loop: how fast the host runs just before a timed run."""
+    started = time.perf_counter()
+    total = 0
+    for i in range(PROBE_LOOPS):
+        total += i
+    return time.perf_counter() - started
 
 
 def overhead(seconds: float, cli_seconds: float) -> str:
