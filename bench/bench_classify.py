@@ -1,10 +1,15 @@
 """Benchmark solving and classifying a mechanism (the paper's example by default); a markdown row.
 
     python bench/bench_classify.py --sigma 0.1 --processes 1 [--mechanism M.json] [-o result.json]
+    python bench/bench_classify.py --sigma 0.05 --sample 1500 3000 --runs 5
 
 Runs ``solver.pipeline.classify`` exactly as ``singmap classify`` does.  CPU seconds are those
 of this process and its worker processes (each phase's own counter for the split between
 solving and classifying); wall seconds are the phase's elapsed time.
+
+With ``--sample F I`` it times the classification alone on a fixed sample instead: the solution
+boxes the paver finds in the first F forward and I inverse boxes it processes (depth first, the
+same boxes on every run), classified in this process ``--runs`` times; prints the median CPU.
 """
 
 from __future__ import annotations
@@ -12,15 +17,17 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import statistics
 import time
 from pathlib import Path
 
 from bench_paver import commit
 
-from solver.classify import CHEAP_METHODS
-from solver.io import write_document
-from solver.model import compile_mechanism, load_mechanism
-from solver.pipeline import classify
+from solver.classify import CHEAP_METHODS, Classifier
+from solver.io import records_from_boxes, write_document
+from solver.model import FORWARD, INVERSE, Model, build_system, compile_mechanism, load_mechanism
+from solver.paver import Limits, solve_paver
+from solver.pipeline import classify, classify_records
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "planar_2dof.json"
 
@@ -39,9 +46,14 @@ def main() -> None:
     parser.add_argument("--sigma", type=float, default=0.1)
     parser.add_argument("--processes", type=int, default=1)
     parser.add_argument("-o", "--output", type=Path)
+    parser.add_argument("--sample", type=int, nargs=2, metavar=("FORWARD", "INVERSE"))
+    parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
     head = commit()
     model = compile_mechanism(load_mechanism(args.mechanism))
+    if args.sample:
+        time_sample(model, args, head)
+        return
     wall, cpu = time.perf_counter(), cpu_seconds()
     document = classify(model, args.sigma, processes=args.processes)
     wall, cpu = time.perf_counter() - wall, cpu_seconds() - cpu
@@ -62,6 +74,29 @@ def main() -> None:
           f"{solve['seconds']:.1f} | {stats['cpu_seconds']:.1f} | {stats['seconds']:.1f} | "
           f"{cpu:.1f} | {wall:.1f} | {tests / max(len(boxes), 1):.2f} | "
           f"{cheap / max(tests, 1):.0%} | {single:.0%} |")
+
+
+def time_sample(model: Model, args: argparse.Namespace, head: str) -> None:
+    """Median CPU seconds of classifying a fixed sample of solution boxes; one markdown row."""
+    records = []
+    for spec, boxes in zip((FORWARD, INVERSE), args.sample, strict=True):
+        system = build_system(model, spec)
+        found = solve_paver(system).run(args.sigma, limits=Limits(max_boxes=boxes)).solutions
+        records += records_from_boxes(model, system, found)
+    seconds = []
+    for _ in range(args.runs):
+        classifier = Classifier(model, args.sigma)
+        started = time.process_time()
+        classify_records(classifier, model, [dict(r) for r in records])
+        seconds.append(time.process_time() - started)
+    median = statistics.median(seconds)
+    every = ", ".join(f"{s:.1f}" for s in seconds)
+    print("| commit | cores | mechanism | sigma | sample (forward, inverse processed) | boxes | "
+          "runs | classify CPU s (median) | ms/box | every run s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(f"| {head} | {os.cpu_count()} | {args.mechanism.name} | {args.sigma} | "
+          f"{args.sample[0]}, {args.sample[1]} | {len(records)} | {args.runs} | {median:.1f} | "
+          f"{1000 * median / max(len(records), 1):.2f} | {every} |")
 
 
 if __name__ == "__main__":

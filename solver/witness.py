@@ -7,8 +7,10 @@ Finding a point only ever shows "non-empty" (THEORY.md §3), so nothing here nee
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
-import scipy.linalg
+from scipy.linalg.lapack import get_lapack_funcs
 
 from solver.classes import Class, class_of_matrix
 from solver.model import lift
@@ -21,6 +23,32 @@ SEPARATION = 1e3
 ITERATIONS = 30
 STALL_ITERATIONS = 12
 STALL_RESIDUAL = 1e-5
+EPS = float(np.finfo(float).eps)
+
+
+@cache
+def _gelsy(m: int, n: int) -> tuple:
+    """LAPACK dgelsy and its optimal workspace size for ``m x n`` systems with one right side."""
+    gelsy, gelsy_lwork = get_lapack_funcs(("gelsy", "gelsy_lwork"), dtype=np.float64)
+    work, info = gelsy_lwork(m, n, 1, EPS)
+    if info != 0:
+        raise ValueError(f"dgelsy workspace query failed for {m} x {n} (info {info})")
+    return gelsy, int(work)
+
+
+def min_norm_step(J: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """The minimal-norm least-squares solution ``s`` of ``J s = -F`` by dgelsy (complete
+    orthogonal factorisation, rcond = machine epsilon), as ``scipy.linalg.lstsq(J, -F,
+    lapack_driver="gelsy")`` gives it; called directly, because on these small systems the
+    checks and workspace query of ``lstsq`` cost more than the factorisation."""
+    m, n = J.shape
+    gelsy, lwork = _gelsy(m, n)
+    rhs = np.zeros(max(m, n))
+    rhs[:m] = -F
+    x, info = gelsy(J, rhs, np.zeros((n, 1), np.int32), EPS, lwork, False, False)[1::3]
+    if info < 0:
+        raise ValueError(f"dgelsy rejected argument {-info}")
+    return x[:n]
 
 
 def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
@@ -33,7 +61,7 @@ def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERAT
         if r < 1e-13 or (k >= STALL_ITERATIONS and r > STALL_RESIDUAL):
             break
         J = system.jacobian(x)
-        step = scipy.linalg.lstsq(J, -F, lapack_driver="gelsy", check_finite=False)[0]
+        step = min_norm_step(J, F)
         x += step
         if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
             break

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from solver.certificates import box_margins, weyl_margin
 from solver.classes import CLASSES
@@ -11,7 +12,14 @@ from solver.classify import Classifier
 from solver.model import FORWARD, build_system, compile_mechanism, load_mechanism
 from solver.paver import Paver
 from solver.tests_spec import class_test, removes, spec
-from solver.witness import box_starts, clear_ranks, find_point, project, witness
+from solver.witness import (
+    box_starts,
+    clear_ranks,
+    find_point,
+    min_norm_step,
+    project,
+    witness,
+)
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "planar_2dof.json"
 ANGLES = ("tA", "tE", "tB", "tC", "tD", "tG")
@@ -213,6 +221,16 @@ def test_refine_separates_the_classes_meeting_at_a_crossing(model, classifier):
         assert set(r.confirmed) <= set(r.candidates)
         if len(r.candidates) == 3:
             assert np.all(lo <= q + 1e-9) and np.all(q <= hi + 1e-9)
+
+
+@pytest.mark.parametrize("m, n, rank", [(20, 26, 20), (26, 20, 20), (12, 12, 7), (30, 40, 25)])
+def test_newton_step_is_lstsq_gelsy_exactly(m, n, rank):
+    """The direct dgelsy call gives scipy's minimal-norm step bit for bit, rank-deficient too."""
+    rng = np.random.default_rng(m * n + rank)
+    J = rng.standard_normal((m, rank)) @ rng.standard_normal((rank, n))
+    F = rng.standard_normal(m)
+    expected = scipy.linalg.lstsq(J, -F, lapack_driver="gelsy", check_finite=False)[0]
+    assert np.array_equal(min_norm_step(J, F), expected)
 
 
 def test_box_starts_are_in_the_box_and_start_at_the_centre():
