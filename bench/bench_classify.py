@@ -76,13 +76,20 @@ def main() -> None:
           f"{cheap / max(tests, 1):.0%} | {single:.0%} |")
 
 
+def sample_records(model: Model, sigma: float, sample: list[int]) -> list[dict]:
+    """Records of the solution boxes found in the first ``sample[0]`` forward and
+    ``sample[1]`` inverse boxes the paver processes (depth first: the same boxes every run)."""
+    records = []
+    for spec, boxes in zip((FORWARD, INVERSE), sample, strict=True):
+        system = build_system(model, spec)
+        found = solve_paver(system).run(sigma, limits=Limits(max_boxes=boxes)).solutions
+        records += records_from_boxes(model, system, found)
+    return records
+
+
 def time_sample(model: Model, args: argparse.Namespace, head: str) -> None:
     """Median CPU seconds of classifying a fixed sample of solution boxes; one markdown row."""
-    records = []
-    for spec, boxes in zip((FORWARD, INVERSE), args.sample, strict=True):
-        system = build_system(model, spec)
-        found = solve_paver(system).run(args.sigma, limits=Limits(max_boxes=boxes)).solutions
-        records += records_from_boxes(model, system, found)
+    records = sample_records(model, args.sigma, args.sample)
     seconds = []
     for _ in range(args.runs):
         classifier = Classifier(model, args.sigma)

@@ -6,12 +6,13 @@ Starts a private redis-server, ``singmap serve`` (uvicorn) and a pool of K worke
 submits the mechanism with ``submit --wait`` and times it up to the written result.json; and
 times ``solver.pipeline.classify`` with K processes on the same input, up to its written
 result.json (what ``singmap classify -o`` does). With ``--repeat R`` the whole round (every K,
-service and CLI) runs R times; odd rounds run the service first, even rounds the CLI first, so
-a steady drift of the host's speed favours neither. Before each timed run a fixed pure-Python
-loop is timed (the probe), which shows how fast the host was. Prints a Markdown table for
-docs/benchmarks.md: every run (with the CPU seconds of the worker pool, Redis and the API, tasks
-run and re-queued, and boxes processed by service and CLI, which tell extra work from a slower
-host), then the medians (speed-up against the first K, overhead against the CLI).
+service and CLI) runs R times; odd rounds run the service first, even rounds the CLI first
+(``--cli-first`` swaps them), so a steady drift of the host's speed favours neither. Before
+each timed run a fixed pure-Python loop is timed (the probe), which shows how fast the host
+was. Prints a Markdown table for docs/benchmarks.md: every run (with the CPU seconds of the
+worker pool, Redis and the API, tasks run and re-queued, and boxes processed by service and
+CLI, which tell extra work from a slower host), then the medians (speed-up against the first
+K, overhead against the CLI).
 """
 
 from __future__ import annotations
@@ -138,6 +139,8 @@ def main() -> None:
     parser.add_argument("--sigma", type=float, default=0.05)
     parser.add_argument("--processes", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--cli-first", action="store_true",
+                        help="start the alternation with the CLI (odd rounds CLI first)")
     args = parser.parse_args()
     if shutil.which("redis-server") is None:
         sys.exit("bench_service: redis-server is not on the PATH")
@@ -150,7 +153,7 @@ def main() -> None:
     runs: dict[int, list[tuple[float, float]]] = {k: [] for k in args.processes}
     for run in range(1, args.repeat + 1):
         for k in args.processes:
-            cli_first = run % 2 == 0
+            cli_first = (run % 2 == 0) != args.cli_first
             service_probe, service_run = probe_seconds(), None
             if not cli_first:
                 service_run = time_service(args.mechanism, args.sigma, k)
