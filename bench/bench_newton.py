@@ -24,13 +24,13 @@ from bench_paver import commit
 
 import solver.witness
 from solver.classify import Classifier
-from solver.model import compile_mechanism, load_mechanism
+from solver.model import Model, compile_mechanism, load_mechanism
 from solver.pipeline import classify_records
 
 CALLS_PER_ROUND = 200
 
 
-def recorded_steps(model, sigma: float, records: list[dict]) -> tuple[Counter, dict]:
+def recorded_steps(model: Model, sigma: float, records: list[dict]) -> tuple[Counter, dict]:
     """Calls per Jacobian shape while classifying ``records``, and one (J, F) per shape."""
     calls: Counter = Counter()
     examples: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}

@@ -81,7 +81,7 @@ def group_cpu_seconds(pgid: int) -> float:
 
 
 @contextlib.contextmanager
-def service(processes: int, workdir: Path) -> Iterator[tuple[str, int]]:
+def service(processes: int, workdir: Path) -> Iterator[tuple[str, list[int]]]:
     """A private Redis, API and K-process worker pool; yields the API's URL and the process
     groups of Redis, the API and the pool."""
     redis_port, api_port = free_port(), free_port()
@@ -154,23 +154,19 @@ def main() -> None:
     for run in range(1, args.repeat + 1):
         for k in args.processes:
             cli_first = (run % 2 == 0) != args.cli_first
-            service_probe, service_run = probe_seconds(), None
-            if not cli_first:
-                service_run = time_service(args.mechanism, args.sigma, k)
-            cli_probe = probe_seconds()
-            cli_seconds, cli_boxes, stats = time_cli(args.mechanism, args.sigma, k)
-            if cli_first:
-                service_probe = probe_seconds()
-                service_run = time_service(args.mechanism, args.sigma, k)
-            seconds, boxes, progress, (redis_cpu, api_cpu, cpu) = service_run
+            timers = {"service": time_service, "CLI": time_cli}
+            order = ["CLI", "service"] if cli_first else ["service", "CLI"]
+            timed = {side: (probe_seconds(), timers[side](args.mechanism, args.sigma, k))
+                     for side in order}
+            service_probe, (seconds, boxes, progress, (redis_cpu, api_cpu, cpu)) = timed["service"]
+            cli_probe, (cli_seconds, cli_boxes, stats) = timed["CLI"]
             if boxes != cli_boxes:
                 sys.exit(f"bench_service: service gave {boxes} boxes, the CLI {cli_boxes}")
             runs[k].append((seconds, cli_seconds))
             split = f"{stats['solve']['seconds']:.1f} + {stats['classify']['seconds']:.1f}"
             tasks = f"{progress['tasks_done']} ({progress['tasks_requeued']})"
             processed = f"{progress['boxes_processed']} / {stats['solve']['boxes_processed']}"
-            order = "CLI, service" if cli_first else "service, CLI"
-            print(f"| {k} | {run} | {order} | {service_probe:.2f} / {cli_probe:.2f} "
+            print(f"| {k} | {run} | {', '.join(order)} | {service_probe:.2f} / {cli_probe:.2f} "
                   f"| {seconds:.1f} | {cpu:.1f} | {redis_cpu:.1f} + {api_cpu:.1f} "
                   f"| {tasks} | {processed} | {boxes} "
                   f"| {cli_seconds:.1f} ({split}) | {overhead(seconds, cli_seconds)} |",

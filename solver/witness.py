@@ -45,7 +45,7 @@ def min_norm_step(J: np.ndarray, F: np.ndarray) -> np.ndarray:
     gelsy, lwork = _gelsy(m, n)
     rhs = np.zeros(max(m, n))
     rhs[:m] = -F
-    x, info = gelsy(J, rhs, np.zeros((n, 1), np.int32), EPS, lwork, False, False)[1::3]
+    _, x, _, _, info = gelsy(J, rhs, np.zeros((n, 1), np.int32), EPS, lwork, False, False)
     if info < 0:
         raise ValueError(f"dgelsy rejected argument {-info}")
     return x[:n]
