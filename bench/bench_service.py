@@ -151,10 +151,10 @@ def main() -> None:
           "CLI s (solve + classify) | overhead |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     runs: dict[int, list[tuple[float, float]]] = {k: [] for k in args.processes}
+    timers = {"service": time_service, "CLI": time_cli}
     for run in range(1, args.repeat + 1):
         for k in args.processes:
             cli_first = (run % 2 == 0) != args.cli_first
-            timers = {"service": time_service, "CLI": time_cli}
             order = ["CLI", "service"] if cli_first else ["service", "CLI"]
             timed = {side: (probe_seconds(), timers[side](args.mechanism, args.sigma, k))
                      for side in order}
