@@ -49,15 +49,26 @@ return 1
 """
 
 # KEYS: job, task, running, lease, boxes, order, active set.
-# ARGV: task id, job id, JSON {boxes: [[key, record, [index keys]]],
+# ARGV: task id, job id, JSON {index: {index key: [box keys]},
 #       children: [[task key, 1 if it paves open boxes, [field, value, ...]]],
-#       found, classified, processed}.
+#       found, classified, processed}, then box key, record, box key, record, ...
 # Records a task's boxes and registers its children, once: a second commit of the same task
 # is a no-op.  Once a job limit is reached, children with open boxes are dropped (the job
 # becomes truncated); children that only classify found boxes always run.  The pending-task
 # counter moves in the same script, so the job reaches its final status exactly once.
 # Returns {1, children registered} or {0, 0} for a repeated commit.
 COMMIT = NOW + """
+local BATCH = 512
+local function zadd_all(key, members)
+  for i = 1, #members, BATCH do
+    local args = {}
+    for j = i, math.min(i + BATCH - 1, #members) do
+      args[#args + 1] = 0
+      args[#args + 1] = members[j]
+    end
+    redis.call('ZADD', key, unpack(args))
+  end
+end
 local job, task, running, lease = KEYS[1], KEYS[2], KEYS[3], KEYS[4]
 local state = redis.call('HGET', task, 'state')
 if (not state) or state == 'done' then return {0, 0} end
@@ -69,13 +80,15 @@ redis.call('HDEL', running, ARGV[1])
 redis.call('DEL', lease)
 local added = 0
 if status == 'running' then
-  for _, b in ipairs(c.boxes) do
-    redis.call('HSET', KEYS[5], b[1], b[2])
-    redis.call('ZADD', KEYS[6], 0, b[1])
-    for _, k in ipairs(b[3]) do
-      redis.call('ZADD', k, 0, b[1])
-      redis.call('EXPIREAT', k, expire_at)
-    end
+  local box_keys = {}
+  for i = 4, #ARGV, 2 * BATCH do
+    redis.call('HSET', KEYS[5], unpack(ARGV, i, math.min(i + 2 * BATCH - 1, #ARGV)))
+  end
+  for i = 4, #ARGV, 2 do box_keys[#box_keys + 1] = ARGV[i] end
+  zadd_all(KEYS[6], box_keys)
+  for key, members in pairs(c.index) do
+    zadd_all(key, members)
+    redis.call('EXPIREAT', key, expire_at)
   end
   redis.call('HINCRBY', job, 'boxes_found', c.found)
   redis.call('HINCRBY', job, 'boxes_classified', c.classified)

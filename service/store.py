@@ -7,15 +7,18 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+import numpy as np
 from redis import Redis, WatchError
 from rq import Queue
 
 from service import scripts
 from service.config import Settings
 from service.keys import ACTIVE, JOBS, JobKeys
+from service.wire import encode_boxes
 from worker.enqueue import enqueue_tasks
 
 TERMINAL = ("done", "failed", "cancelled", "truncated")
+NO_BOXES = np.empty((0, 2, 0))
 
 
 @dataclass(frozen=True)
@@ -24,15 +27,15 @@ class Task:
 
     task_id: str
     system: str
-    boxes: list = field(default_factory=list)
-    solutions: list = field(default_factory=list)
+    boxes: np.ndarray = field(default_factory=lambda: NO_BOXES)
+    solutions: np.ndarray = field(default_factory=lambda: NO_BOXES)
 
     def fields(self) -> dict[str, str | int]:
         """The task's hash fields when it is registered."""
         return {
             "system": self.system,
-            "boxes": json.dumps(self.boxes),
-            "solutions": json.dumps(self.solutions),
+            "boxes": encode_boxes(self.boxes),
+            "solutions": encode_boxes(self.solutions),
             "state": "queued",
             "runs": 0,
         }
@@ -172,16 +175,20 @@ class JobStore:
     def commit(self, job_id: str, task_id: str, outcome: Outcome) -> bool:
         """Record a task's outcome and enqueue its children, once; False for a repeated commit."""
         keys = JobKeys(job_id)
-        blob = json.dumps({
-            "boxes": [[r.key, r.record, [keys.index(*i) for i in r.indexes]]
-                      for r in outcome.records],
-            "children": [[keys.task(t.task_id), int(bool(t.boxes)),
+        members: dict[str, list[str]] = {}
+        for r in outcome.records:
+            for kind, value in r.indexes:
+                members.setdefault(keys.index(kind, value), []).append(r.key)
+        head = json.dumps({
+            "index": members,
+            "children": [[keys.task(t.task_id), int(len(t.boxes) > 0),
                           [str(x) for kv in t.fields().items() for x in kv]]
                          for t in outcome.children],
             "found": outcome.found,
             "classified": outcome.classified,
             "processed": outcome.processed,
         })
+        boxes = [x for r in outcome.records for x in (r.key, r.record)]
         with self.redis.pipeline() as pipe:
             while True:
                 try:
@@ -192,7 +199,7 @@ class JobStore:
                     self._commit(
                         keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id),
                               keys.boxes, keys.order, ACTIVE],
-                        args=[task_id, job_id, blob],
+                        args=[task_id, job_id, head, *boxes],
                         client=pipe,
                     )
                     enqueue_tasks(self.queue, self.settings, job_id,

@@ -7,6 +7,7 @@ import signal
 import time
 from functools import cache
 
+import numpy as np
 from redis import Redis
 from rq.registry import StartedJobRegistry
 from service_support import all_boxes, box_set, mechanism, submit, wait_until
@@ -84,7 +85,7 @@ def test_lost_lease_first_commit_wins(client, fleet):
     fleet.start(1)
     info = wait_until(client, job_id)
     late = Outcome(records=[BoxRecord("late", json.dumps({"source": "inverse"}), ())],
-                   children=[Task("inverse.0.0", "inverse", boxes=[[[0.0], [1.0]]])])
+                   children=[Task("inverse.0.0", "inverse", boxes=np.array([[[0.0], [1.0]]]))])
     assert store.commit(job_id, "inverse.0", late) is False
     assert info["status"] == "done"
     assert box_set(all_boxes(client, job_id, limit=100)) == box_set(arm_records())
@@ -96,4 +97,4 @@ def test_a_task_that_keeps_failing_fails_the_job(client, fleet):
     fleet.start(1)
     info = wait_until(client, job_id)
     assert info["status"] == "failed"
-    assert "inverse.0" in info["error"] and "JSONDecodeError" in info["error"]
+    assert "inverse.0" in info["error"] and "boxes are not base64 text" in info["error"]

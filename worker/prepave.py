@@ -23,6 +23,6 @@ def initial_tasks(context: JobContext, settings: Settings,
         result = paver.run(context.sigma, None, limits)
         processed += result.stats.boxes_processed
         found += len(result.solutions)
-        tasks += split_work(source, source, result.frontier.tolist(), result.solutions.tolist(),
+        tasks += split_work(source, source, result.frontier, result.solutions,
                             settings.initial_tasks, settings.classify_boxes)
     return tasks, processed, found

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import struct
 from collections.abc import Iterable
 
 from service.store import BoxRecord
@@ -15,9 +16,16 @@ def class_key(cls: Iterable[str]) -> str:
 
 
 def box_key(record: dict) -> str:
-    """A key that depends only on the box and its system, so a re-run overwrites, never adds."""
-    box = [record["source"], record["intervals"], record["cs"], record["xi"]]
-    return hashlib.blake2b(json.dumps(box).encode(), digest_size=12).hexdigest()
+    """A key that depends only on the box and its system, so a re-run overwrites, never adds.
+
+    It hashes the system's name and the bounds' float64 bytes (every record of a system names
+    the same variables in the same order), which is exact and cheaper than their JSON.
+    """
+    ranges = (*record["intervals"].values(), *record["cs"].values(),
+              *(r for block in record["xi"].values() for r in block))
+    bounds = [bound for pair in ranges for bound in pair]
+    packed = record["source"].encode() + b"\0" + struct.pack(f"<{len(bounds)}d", *bounds)
+    return hashlib.blake2b(packed, digest_size=12).hexdigest()
 
 
 def indexes(record: dict) -> tuple[tuple[str, str], ...]:

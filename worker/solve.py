@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
 
 from service.config import Settings
 from service.store import Outcome
+from service.wire import decode_boxes
 from solver.io import records_from_boxes
 from solver.paver import Limits
 from solver.pipeline import classify_records, refine_record
@@ -38,13 +38,13 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
     system = task["system"]
     paver = context.pavers[system]
     n_x = paver.system.n_x
-    boxes = np.array(json.loads(task["boxes"]), dtype=float).reshape(-1, 2, n_x)
+    boxes = decode_boxes(task["boxes"], n_x)
     result = paver.run(context.sigma, boxes, task_limits(job, settings))
-    solved = np.array(json.loads(task["solutions"]), dtype=float).reshape(-1, 2, n_x)
+    solved = decode_boxes(task["solutions"], n_x)
     solutions = np.concatenate([solved, result.solutions])
     own = solutions[: settings.classify_boxes] if context.classify else solutions
-    children = split_work(task_id, system, result.frontier.tolist(),
-                          solutions[len(own):].tolist(), settings.fanout, settings.classify_boxes)
+    children = split_work(task_id, system, result.frontier, solutions[len(own):],
+                          settings.fanout, settings.classify_boxes)
     records = records_from_boxes(context.model, paver.system, own)
     if context.classify and records:
         lease.set_phase("classifying")

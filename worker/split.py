@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from service.store import Task
 
 
-def chunks(items: list, parts: int) -> list[list]:
+def chunks(items: np.ndarray, parts: int) -> list[np.ndarray]:
     """Deal items into at most ``parts`` non-empty lists (neighbours go to different lists)."""
     n = min(parts, len(items))
     return [items[i::n] for i in range(n)]
 
 
-def split_work(prefix: str, system: str, frontier: list, solutions: list, parts: int,
+def split_work(prefix: str, system: str, frontier: np.ndarray, solutions: np.ndarray, parts: int,
                classify_boxes: int) -> list[Task]:
     """Tasks ``<prefix>.<i>`` paving ``frontier`` in ``parts``, and tasks ``<prefix>.c<j>``
     classifying ``solutions``, ``classify_boxes`` at a time."""

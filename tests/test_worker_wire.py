@@ -1,0 +1,74 @@
+"""Task boxes and box keys as the workers write them: exact, and never losing a box."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from service.wire import decode_boxes, encode_boxes
+from worker.records import box_key
+from worker.split import split_work
+
+N_X = 5
+
+
+def stack(k: int, seed: int = 0) -> np.ndarray:
+    """``k`` random boxes of ``N_X`` variables, with awkward floats among the bounds."""
+    rng = np.random.default_rng(seed)
+    lo = rng.normal(size=(k, N_X)) * 10.0 ** rng.integers(-12, 3, size=(k, N_X))
+    boxes = np.stack([lo, lo + rng.random((k, N_X))], axis=1)
+    if k:
+        boxes[0, 0, :3] = [-0.0, 5e-324, np.pi]
+    return boxes
+
+
+@pytest.mark.parametrize("k", [0, 1, 37])
+def test_boxes_come_back_bit_for_bit(k):
+    boxes = stack(k)
+    back = decode_boxes(encode_boxes(boxes), N_X)
+    assert back.shape == (k, 2, N_X)
+    assert back.tobytes() == boxes.tobytes()
+
+
+def test_bad_box_text_is_named():
+    with pytest.raises(ValueError, match="not base64"):
+        decode_boxes("[[oops", N_X)
+    with pytest.raises(ValueError, match="not a whole number of boxes of 5"):
+        decode_boxes(encode_boxes(np.zeros(7)), N_X)
+
+
+def test_split_work_deals_every_box_to_exactly_one_task():
+    frontier, solutions = stack(23, seed=1), stack(150, seed=2)
+    tasks = split_work("t", "forward", frontier, solutions, parts=4, classify_boxes=64)
+    paving = [t for t in tasks if len(t.boxes)]
+    assert [t.task_id for t in paving] == ["t.0", "t.1", "t.2", "t.3"]
+    assert [len(t.solutions) for t in tasks[4:]] == [64, 64, 22]
+
+    def sent(name: str) -> list[bytes]:
+        """Every box the tasks carry in field ``name``, as bytes, after encoding and decoding."""
+        return [box.tobytes() for t in tasks
+                for box in decode_boxes(str(t.fields()[name]), N_X)]
+
+    assert sorted(sent("boxes")) == sorted(box.tobytes() for box in frontier)
+    assert sorted(sent("solutions")) == sorted(box.tobytes() for box in solutions)
+
+
+RECORD = {
+    "source": "forward",
+    "intervals": {"x": [-3.5, -3.48819037056835], "tA": [-1e-12, 0.0010681926621815543]},
+    "cs": {"cos(tA)": [0.999999162318262, 1.0], "sin(tA)": [0.0, 0.0010681924580405971]},
+    "xi": {"xi": [[-2e-12, 2e-12], [-1.0, -0.9999996357512473]]},
+}
+
+
+def test_box_key_depends_on_the_box_and_its_system_only():
+    key = box_key(RECORD)
+    assert box_key(json.loads(json.dumps(RECORD))) == key
+    classified = {**RECORD, "tests": {"T1": "NE"}, "stats": {"seconds": 0.25}}
+    assert box_key(classified) == key
+    assert box_key({**RECORD, "source": "inverse"}) != key
+    nudged = json.loads(json.dumps(RECORD))
+    nudged["xi"]["xi"][1][1] = float(np.nextafter(nudged["xi"]["xi"][1][1], 0.0))
+    assert box_key(nudged) != key
