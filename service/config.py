@@ -30,7 +30,7 @@ class Settings:
     prepave_seconds: float = 1.0
     initial_tasks: int = 16
     fanout: int = 4
-    classify_boxes: int = 64
+    classify_boxes: int = 256
 
     @classmethod
     def from_env(cls) -> Settings:
