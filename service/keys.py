@@ -42,8 +42,14 @@ class JobKeys:
 
     @property
     def result_order(self) -> str:
-        """List: the box keys of an ended job in the CLI's order (solver.io.record_key)."""
-        return f"{self.prefix}:sorted"
+        """Sorted set (all scores 0): ``<rank> <box key>`` per box (worker.records.rank), whose
+        lexicographic order is the CLI's order (solver.io.record_key)."""
+        return f"{self.prefix}:ranked"
+
+    @property
+    def tally(self) -> str:
+        """Hash: summary counter (worker.records.tally) -> boxes counted."""
+        return f"{self.prefix}:tally"
 
     def task(self, task_id: str) -> str:
         """Hash: a task's system, boxes, state and run count."""

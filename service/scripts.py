@@ -48,8 +48,9 @@ end
 return 1
 """
 
-# KEYS: job, task, running, lease, boxes, order, active set.
-# ARGV: task id, job id, JSON {index: {index key: [box keys]},
+# KEYS: job, task, running, lease, boxes, order, active set, result order, tally.
+# ARGV: task id, job id, JSON {index: {index key: [box keys]}, ranked: [result order members],
+#       tally: {summary counter: boxes},
 #       children: [[task key, 1 if it paves open boxes, [field, value, ...]]],
 #       found, classified, processed}, then box key, record, box key, record, ...
 # Records a task's boxes and registers its children, once: a second commit of the same task
@@ -86,10 +87,12 @@ if status == 'running' then
   end
   for i = 4, #ARGV, 2 do box_keys[#box_keys + 1] = ARGV[i] end
   zadd_all(KEYS[6], box_keys)
+  zadd_all(KEYS[8], c.ranked)
   for key, members in pairs(c.index) do
     zadd_all(key, members)
     redis.call('EXPIREAT', key, expire_at)
   end
+  for counter, boxes in pairs(c.tally) do redis.call('HINCRBY', KEYS[9], counter, boxes) end
   redis.call('HINCRBY', job, 'boxes_found', c.found)
   redis.call('HINCRBY', job, 'boxes_classified', c.classified)
   local processed = redis.call('HINCRBY', job, 'boxes_processed', c.processed)
@@ -118,7 +121,7 @@ if pending <= 0 then
     redis.call('HSET', job, 'status', final, 'finished_at', now())
   end
 end
-for i = 5, 6 do
+for _, i in ipairs({5, 6, 8, 9}) do
   if redis.call('EXISTS', KEYS[i]) == 1 then redis.call('EXPIREAT', KEYS[i], expire_at) end
 end
 return {1, added}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -43,11 +44,14 @@ class Task:
 
 @dataclass(frozen=True)
 class BoxRecord:
-    """One stored box: its key (the stable order), its JSON record and its index values."""
+    """One stored box: its key (the stable order), its JSON record, its index values, its place
+    in the result's order and the summary counters it adds to (worker.records)."""
 
     key: str
     record: str
     indexes: tuple[tuple[str, str], ...]
+    rank: str
+    tally: tuple[str, ...]
 
 
 @dataclass
@@ -176,11 +180,15 @@ class JobStore:
         """Record a task's outcome and enqueue its children, once; False for a repeated commit."""
         keys = JobKeys(job_id)
         members: dict[str, list[str]] = {}
+        tally: Counter = Counter()
         for r in outcome.records:
             for kind, value in r.indexes:
                 members.setdefault(keys.index(kind, value), []).append(r.key)
+            tally.update(r.tally)
         head = json.dumps({
             "index": members,
+            "ranked": [f"{r.rank} {r.key}" for r in outcome.records],
+            "tally": tally,
             "children": [[keys.task(t.task_id), int(len(t.boxes) > 0),
                           [str(x) for kv in t.fields().items() for x in kv]]
                          for t in outcome.children],
@@ -198,7 +206,7 @@ class JobStore:
                     pipe.multi()
                     self._commit(
                         keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id),
-                              keys.boxes, keys.order, ACTIVE],
+                              keys.boxes, keys.order, ACTIVE, keys.result_order, keys.tally],
                         args=[task_id, job_id, head, *boxes],
                         client=pipe,
                     )
@@ -250,29 +258,17 @@ class JobStore:
         records = self.redis.hmget(keys.boxes, box_keys) if box_keys else []
         return list(zip(box_keys, records, strict=True)), (box_keys[-1] if more else None)
 
-    def entries(self, job_id: str, batch: int = 1000) -> Iterator[tuple[str, str]]:
-        """Every (key, record) pair of the job in key order, fetched ``batch`` at a time."""
-        cursor = None
-        while True:
-            pairs, cursor = self.page(job_id, None, cursor, batch)
-            yield from pairs
-            if cursor is None:
-                return
+    def tally(self, job_id: str) -> dict[str, str]:
+        """The job's summary counters (worker.records.tally)."""
+        return self.redis.hgetall(JobKeys(job_id).tally)
 
-    def save_ended(self, job_id: str, summary: str, order: list[str], expire_at: int) -> None:
-        """Keep an ended job's summary (JSON) and the box keys in result order."""
-        keys = JobKeys(job_id)
-        with self.redis.pipeline() as pipe:
-            pipe.hset(keys.job, "summary", summary)
-            pipe.delete(keys.result_order)
-            for k in range(0, len(order), 1000):
-                pipe.rpush(keys.result_order, *order[k:k + 1000])
-            pipe.expireat(keys.result_order, expire_at)
-            pipe.execute()
+    def save_summary(self, job_id: str, summary: str) -> None:
+        """Keep an ended job's summary (JSON) with the job."""
+        self.redis.hset(JobKeys(job_id).job, "summary", summary)
 
     def ordered_records(self, job_id: str, batch: int = 1000) -> Iterator[str]:
-        """The records of an ended job in result order (see :meth:`save_ended`)."""
+        """The records of an ended job in result order (the CLI's; see JobKeys.result_order)."""
         keys = JobKeys(job_id)
-        for k in range(0, self.redis.llen(keys.result_order), batch):
-            box_keys = self.redis.lrange(keys.result_order, k, k + batch - 1)
-            yield from self.redis.hmget(keys.boxes, box_keys)
+        for k in range(0, self.redis.zcard(keys.result_order), batch):
+            ranked = self.redis.zrange(keys.result_order, k, k + batch - 1)
+            yield from self.redis.hmget(keys.boxes, [m.rsplit(" ", 1)[1] for m in ranked])

@@ -8,12 +8,12 @@ from collections.abc import Iterator
 
 from service.models import JobInfo, JobOptions, Progress
 from service.store import TERMINAL, JobStore
-from solver.io import iter_document, record_key, result_document, summary
+from solver.io import iter_document, result_document
 from solver.model import Model, compile_mechanism, load_mechanism
+from worker.records import summary_of_tally
 
 STREAM_CHUNK = 1 << 20
 WITH_BOXES = ("done", "truncated")
-SUMMARY_FIELDS = ("source", "candidates", "confirmed")
 
 
 def status_of(job: dict[str, str], phases: list[str]) -> str:
@@ -34,20 +34,13 @@ def queued_tasks(job: dict[str, str], phases: list[str]) -> int:
 
 
 def job_summary(store: JobStore, job_id: str, job: dict[str, str]) -> dict | None:
-    """solver.io.summary of an ended job's boxes, computed once (in one pass with the CLI's box
-    order, solver.io.record_key, for the result) and kept with the job."""
+    """solver.io.summary of an ended job's boxes, from the counters its tasks kept, computed
+    once and kept with the job."""
     if job["status"] not in WITH_BOXES:
         return None
     if "summary" not in job:
-        model = model_of(job)
-        light, order = [], []
-        for key, text in store.entries(job_id):
-            record = json.loads(text)
-            light.append({k: record[k] for k in SUMMARY_FIELDS if k in record})
-            order.append((record_key(model, record), key))
-        job["summary"] = json.dumps(summary(light))
-        store.save_ended(job_id, job["summary"], [key for _, key in sorted(order)],
-                         int(job["expire_at"]))
+        job["summary"] = json.dumps(summary_of_tally(store.tally(job_id)))
+        store.save_summary(job_id, job["summary"])
     return json.loads(job["summary"])
 
 

@@ -79,11 +79,19 @@ def sort_records(model: Model, records: Iterable[dict]) -> list[dict]:
 def summary(records: list[dict]) -> dict:
     """Boxes per source and per candidate set, and the classes confirmed anywhere."""
     classified = [record for record in records if "candidates" in record]
-    sets = Counter(tuple(map(tuple, record["candidates"])) for record in classified)
-    confirmed = Counter(tuple(c) for record in classified for c in record["confirmed"])
+    return summary_of_counts(
+        Counter(record["source"] for record in records),
+        Counter(tuple(map(tuple, record["candidates"])) for record in classified),
+        Counter(tuple(c) for record in classified for c in record["confirmed"]),
+    )
+
+
+def summary_of_counts(by_source: Counter, sets: Counter, confirmed: Counter) -> dict:
+    """The summary of boxes counted per source, per candidate set (a tuple of class tuples)
+    and per confirmed class (a tuple of types)."""
     return {
-        "boxes": len(records),
-        "by_source": dict(Counter(record["source"] for record in records)),
+        "boxes": sum(by_source.values()),
+        "by_source": dict(sorted(by_source.items())),
         "candidate_sets": [
             {"candidates": [list(c) for c in key], "boxes": count}
             for key, count in sorted(sets.items(), key=lambda item: (-item[1], item[0]))

@@ -57,6 +57,11 @@ def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
     assert all_boxes(client, job_id, limit=100) == boxes
 
 
+def stray(key: str) -> BoxRecord:
+    """A made-up box record that a repeated commit must not store."""
+    return BoxRecord(key, json.dumps({"source": "inverse"}), (), "inverse", ("source inverse",))
+
+
 def test_a_task_run_again_changes_nothing(client, fleet):
     fleet.start(1)
     job_id = submit(client, mechanism("fourbar"), sigma=0.05)
@@ -64,7 +69,8 @@ def test_a_task_run_again_changes_nothing(client, fleet):
     store = client.app.state.store
     before = all_boxes(client, job_id)
     task_ids = [k.rsplit(":", 1)[1] for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
-    stale = Outcome(records=[BoxRecord("fake", json.dumps({"source": "inverse"}), ())])
+    summary = client.get(f"/v1/jobs/{job_id}").json()["summary"]
+    stale = Outcome(records=[stray("fake")])
     assert not any(store.commit(job_id, task_id, stale) for task_id in task_ids)
     with store.redis.pipeline() as pipe:
         enqueue_tasks(store.queue, store.settings, job_id, task_ids, pipe)
@@ -74,6 +80,7 @@ def test_a_task_run_again_changes_nothing(client, fleet):
     assert all_boxes(client, job_id) == before
     info = client.get(f"/v1/jobs/{job_id}").json()
     assert info["status"] == "done" and info["progress"]["tasks_done"] == len(task_ids)
+    assert info["summary"] == summary
 
 
 def test_lost_lease_first_commit_wins(client, fleet):
@@ -84,7 +91,7 @@ def test_lost_lease_first_commit_wins(client, fleet):
     assert store.reap(job_id) == ["inverse.0"]
     fleet.start(1)
     info = wait_until(client, job_id)
-    late = Outcome(records=[BoxRecord("late", json.dumps({"source": "inverse"}), ())],
+    late = Outcome(records=[stray("late")],
                    children=[Task("inverse.0.0", "inverse", boxes=np.array([[[0.0], [1.0]]]))])
     assert store.commit(job_id, "inverse.0", late) is False
     assert info["status"] == "done"

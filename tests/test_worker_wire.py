@@ -1,14 +1,18 @@
-"""Task boxes and box keys as the workers write them: exact, and never losing a box."""
+"""Task boxes, box keys, ranks and tallies as the workers write them: exact, never losing a
+box, in the CLI's order and with the CLI's summary."""
 
 from __future__ import annotations
 
 import json
+from collections import Counter
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from service.wire import decode_boxes, encode_boxes
-from worker.records import box_key
+from solver.io import record_key, summary
+from worker.records import box_key, rank, summary_of_tally, tally
 from worker.split import split_work
 
 N_X = 5
@@ -72,3 +76,33 @@ def test_box_key_depends_on_the_box_and_its_system_only():
     nudged = json.loads(json.dumps(RECORD))
     nudged["xi"]["xi"][1][1] = float(np.nextafter(nudged["xi"]["xi"][1][1], 0.0))
     assert box_key(nudged) != key
+
+
+def test_rank_orders_records_as_the_cli_does():
+    rng = np.random.default_rng(3)
+    values = [-1e300, -2.5, -5e-324, -0.0, 0.0, 5e-324, 1e-12, 0.5, 3.0, 1e300]
+    model = SimpleNamespace(qnames=["x", "tA"])
+
+    def record(source: str, x: float, t: float, xi: float) -> dict:
+        """A record of two coordinates and one xi block with these lower bounds."""
+        return {"source": source, "intervals": {"x": [x, 1e301], "tA": [t, 1e301]}, "cs": {},
+                "xi": {"xi": [[xi, 1e301]]}}
+
+    records = [record(str(rng.choice(["forward", "inverse", "inverse2"])),
+                      *(float(v) for v in rng.choice(values, size=3))) for _ in range(400)]
+    by_cli = sorted(records, key=lambda r: record_key(model, r))
+    by_rank = sorted(records, key=lambda r: rank(model, r))
+    assert [record_key(model, r) for r in by_rank] == [record_key(model, r) for r in by_cli]
+    assert rank(model, record("inverse", -0.0, 1.0, 2.0)) == rank(model, record("inverse", 0.0,
+                                                                                   1.0, 2.0))
+
+
+def test_summary_of_tally_is_the_summary_of_the_records():
+    records = [
+        {"source": "forward", "candidates": [["RI", "IO"], ["RO"]], "confirmed": [["RI", "IO"]]},
+        {"source": "forward", "candidates": [["RI", "IO"], ["RO"]], "confirmed": []},
+        {"source": "inverse", "candidates": [["RO"]], "confirmed": [["RO"]]},
+        {"source": "inverse"},
+    ]
+    counts = Counter(counter for r in records for counter in tally(r))
+    assert summary_of_tally({k: str(n) for k, n in counts.items()}) == summary(records)

@@ -50,7 +50,7 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
         lease.set_phase("classifying")
         records = classified(context, records, job.get("refine_floor"))
     return Outcome(
-        records=[stored(r) for r in records],
+        records=[stored(context.model, r) for r in records],
         children=children,
         found=len(result.solutions),
         classified=len(own) if context.classify else 0,
