@@ -19,7 +19,6 @@ from service.wire import encode_boxes
 from worker.enqueue import enqueue_tasks
 
 TERMINAL = ("done", "failed", "cancelled", "truncated")
-NO_BOXES = np.empty((0, 2, 0))
 
 
 @dataclass(frozen=True)
@@ -28,8 +27,8 @@ class Task:
 
     task_id: str
     system: str
-    boxes: np.ndarray = field(default_factory=lambda: NO_BOXES)
-    solutions: np.ndarray = field(default_factory=lambda: NO_BOXES)
+    boxes: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
+    solutions: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
 
     def fields(self) -> dict[str, str | int]:
         """The task's hash fields when it is registered."""
