@@ -52,7 +52,7 @@ class JobKeys:
         return f"{self.prefix}:tally"
 
     def task(self, task_id: str) -> str:
-        """Hash: a task's system, boxes, state and run count."""
+        """Hash: a task's system, boxes, state, run count and the RQ job that claimed it."""
         return f"{self.prefix}:task:{task_id}"
 
     def lease(self, task_id: str) -> str:

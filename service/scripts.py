@@ -9,14 +9,16 @@ local function now()
 end
 """
 
-# KEYS: job, task, running, lease.  ARGV: task id, lease token, lease ms.
+# KEYS: job, task, running, lease.  ARGV: task id, lease token, lease ms, RQ job id.
 # Returns the job status after the claim, 'gone' (no such task, or done) or 'busy' (leased).
+# The task keeps the id of the RQ job that claimed it (``rq_job``), so that RQ's leftover entry
+# of that job, if its worker dies mid-run, is left to the lease reaper (JobStore.rescue).
 CLAIM = NOW + """
 local state = redis.call('HGET', KEYS[2], 'state')
 if (not state) or state == 'done' then return 'gone' end
 if redis.call('EXISTS', KEYS[4]) == 1 then return 'busy' end
 redis.call('SET', KEYS[4], ARGV[2], 'PX', ARGV[3])
-redis.call('HSET', KEYS[2], 'state', 'running')
+redis.call('HSET', KEYS[2], 'state', 'running', 'rq_job', ARGV[4])
 redis.call('HINCRBY', KEYS[2], 'runs', 1)
 redis.call('HSET', KEYS[3], ARGV[1], 'solving')
 local status = redis.call('HGET', KEYS[1], 'status')
@@ -37,11 +39,13 @@ return 1
 """
 
 # KEYS: task, running, lease.  ARGV: task id, lease token.
-# Gives a task back to the queue after its run raised (RQ's retry then runs it again).
+# Gives a task back to the queue after its run raised (RQ's retry then runs the same RQ job
+# again, so the task forgets which RQ job claimed it).
 RELEASE = """
 if redis.call('GET', KEYS[3]) ~= ARGV[2] then return 0 end
 redis.call('DEL', KEYS[3])
 redis.call('HDEL', KEYS[2], ARGV[1])
+redis.call('HDEL', KEYS[1], 'rq_job')
 if redis.call('HGET', KEYS[1], 'state') == 'running' then
   redis.call('HSET', KEYS[1], 'state', 'queued')
 end

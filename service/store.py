@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from redis import Redis, WatchError
 from rq import Queue
+from rq.job import Job
 
 from service import scripts
 from service.config import Settings
@@ -153,12 +154,13 @@ class JobStore:
         """A task's hash (empty if it does not exist)."""
         return self.redis.hgetall(JobKeys(job_id).task(task_id))
 
-    def claim(self, job_id: str, task_id: str, token: str) -> str:
-        """Take the lease of a task: the job status, or ``gone`` / ``busy`` when it is not ours."""
+    def claim(self, job_id: str, task_id: str, token: str, rq_job: str = "") -> str:
+        """Take the lease of a task for the RQ job ``rq_job``: the job status, or ``gone`` /
+        ``busy`` when it is not ours."""
         keys = JobKeys(job_id)
         return self._claim(
             keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id)],
-            args=[task_id, token, self._lease_ms()],
+            args=[task_id, token, self._lease_ms(), rq_job],
         )
 
     def heartbeat(self, job_id: str, task_id: str, token: str, phase: str) -> bool:
@@ -237,6 +239,46 @@ class JobStore:
                 except WatchError:
                     continue
         return requeued
+
+    def in_flight(self) -> set[str]:
+        """Ids of the RQ jobs workers took off the queue and have not finished: in RQ's
+        intermediate list (dequeued) or its started registry (executing)."""
+        with self.redis.pipeline(transaction=False) as pipe:
+            pipe.lrange(self.queue.intermediate_queue_key, 0, -1)
+            pipe.zrange(self.queue.started_job_registry.key, 0, -1)
+            dequeued, started = pipe.execute()
+        return {*dequeued, *(member.split(":", 1)[0] for member in started)}
+
+    def rescue(self, rq_job: Job) -> bool:
+        """Put an RQ job of a task back on the queue if it is still in flight but its task was
+        never claimed by it (its worker died between dequeue and claim); True if it was.
+
+        It leaves RQ's intermediate list and started registry in the same transaction, so only
+        one reaper re-queues it, once, and an RQ job waiting in the queue is never touched.
+        """
+        job_id, task_id = rq_job.args
+        keys = JobKeys(job_id)
+        dequeued, started = self.queue.intermediate_queue_key, self.queue.started_job_registry.key
+        with self.redis.pipeline() as pipe:
+            while True:
+                try:
+                    pipe.watch(keys.task(task_id), dequeued, started)
+                    state, claimed_by = pipe.hmget(keys.task(task_id), "state", "rq_job")
+                    executions = [m for m in pipe.zrange(started, 0, -1)
+                                  if m.split(":", 1)[0] == rq_job.id]
+                    held = executions or pipe.lpos(dequeued, rq_job.id) is not None
+                    if state != "queued" or claimed_by == rq_job.id or not held:
+                        return False
+                    pipe.multi()
+                    pipe.lrem(dequeued, 0, rq_job.id)
+                    if executions:
+                        pipe.zrem(started, *executions)
+                    pipe.hincrby(keys.job, "tasks_requeued", 1)
+                    self.queue.enqueue_job(rq_job, pipeline=pipe)
+                    pipe.execute()
+                    return True
+                except WatchError:
+                    continue
 
     def _lease_ms(self) -> int:
         """The lease length in milliseconds."""

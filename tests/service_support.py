@@ -1,14 +1,25 @@
-"""Helpers of the service tests: submit, poll, compare box sets."""
+"""Helpers of the service tests: a redis-server, submit, poll, reference boxes, box sets."""
 
 from __future__ import annotations
 
 import json
+import shutil
 import socket
+import subprocess
 import time
+from functools import cache
 from pathlib import Path
+
+import pytest
+from redis import Redis
+from redis.exceptions import ConnectionError as RedisConnectionError
+
+from solver import pipeline
+from solver.model import compile_mechanism, load_mechanism
 
 ROOT = Path(__file__).resolve().parent.parent
 ENDED = ("done", "failed", "cancelled", "truncated")
+REDIS_START_SECONDS = 10.0
 
 
 def free_port() -> int:
@@ -16,6 +27,27 @@ def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
+
+
+def start_redis(port: int, workdir: Path, *options: str) -> subprocess.Popen:
+    """A redis-server on ``port`` keeping its files in ``workdir``, once it answers a PING."""
+    if shutil.which("redis-server") is None:
+        pytest.skip("redis-server is not installed")
+    server = subprocess.Popen(
+        ["redis-server", "--port", str(port), "--bind", "127.0.0.1", "--dir", str(workdir),
+         *options],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + REDIS_START_SECONDS
+    while True:
+        try:
+            Redis(host="127.0.0.1", port=port).ping()
+            return server
+        except RedisConnectionError:
+            if time.monotonic() > deadline or server.poll() is not None:
+                server.kill()
+                raise
+            time.sleep(0.05)
 
 
 def mechanism(name: str) -> dict:
@@ -45,6 +77,13 @@ def wait_until(client, job_id: str, ended=ENDED, timeout: float = 120.0, poll: f
             return info
         assert time.monotonic() < deadline, f"job still {info['status']}: {info['progress']}"
         time.sleep(poll)
+
+
+@cache
+def solved_records(name: str, sigma: float) -> list[dict]:
+    """The in-process pipeline's boxes of a mechanism (solve only, as ``classify: false``)."""
+    model = compile_mechanism(load_mechanism(mechanism(name)))
+    return pipeline.solve(model, "singular", sigma=sigma, processes=1)[0]
 
 
 def all_boxes(client, job_id: str, limit: int = 50, **filters) -> list[dict]:

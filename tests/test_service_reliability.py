@@ -5,24 +5,17 @@ from __future__ import annotations
 import json
 import signal
 import time
-from functools import cache
 
 import numpy as np
 from redis import Redis
+from rq import Queue, SimpleWorker
+from rq.job import Job
 from rq.registry import StartedJobRegistry
-from service_support import all_boxes, box_set, mechanism, submit, wait_until
+from service_support import all_boxes, box_set, mechanism, solved_records, submit, wait_until
 
 from service.store import BoxRecord, Outcome, Task
-from solver import pipeline
-from solver.model import compile_mechanism, load_mechanism
 from worker.enqueue import enqueue_tasks
-
-
-@cache
-def arm_records() -> list[dict]:
-    """The in-process pipeline's boxes of the 2R arm at sigma 0.5 (solve only)."""
-    model = compile_mechanism(load_mechanism(mechanism("arm2r")))
-    return pipeline.solve(model, "singular", sigma=0.5, processes=1)[0]
+from worker.lease import Reaper
 
 
 def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
@@ -43,7 +36,7 @@ def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
     assert info["status"] == "done", info
     assert info["progress"]["tasks_requeued"] >= 1
     boxes = all_boxes(client, job_id, limit=100)
-    assert box_set(boxes) == box_set(arm_records())
+    assert box_set(boxes) == box_set(solved_records("arm2r", 0.5))
     # RQ's own abandoned-job handling (normally a minute or more later) retries the dead RQ
     # job too: the re-run finds its task done and changes nothing
     rq_redis = Redis.from_url(store.settings.redis_url)
@@ -95,7 +88,7 @@ def test_lost_lease_first_commit_wins(client, fleet):
                    children=[Task("inverse.0.0", "inverse", boxes=np.array([[[0.0], [1.0]]]))])
     assert store.commit(job_id, "inverse.0", late) is False
     assert info["status"] == "done"
-    assert box_set(all_boxes(client, job_id, limit=100)) == box_set(arm_records())
+    assert box_set(all_boxes(client, job_id, limit=100)) == box_set(solved_records("arm2r", 0.5))
 
 
 def test_a_task_that_keeps_failing_fails_the_job(client, fleet):
@@ -105,3 +98,57 @@ def test_a_task_that_keeps_failing_fails_the_job(client, fleet):
     info = wait_until(client, job_id)
     assert info["status"] == "failed"
     assert "inverse.0" in info["error"] and "boxes are not base64 text" in info["error"]
+
+
+def dequeue(store) -> Job:
+    """Take the next RQ job off the queue as a worker does (into RQ's intermediate list)."""
+    job, _ = Queue.dequeue_any([rq_queue(store)], None, connection=rq_queue(store).connection)
+    return job
+
+
+def start_executing(store) -> Job:
+    """What a worker does after the dequeue up to just before the task's claim (the RQ job is
+    then in the started registry with its worker's name, out of the intermediate list)."""
+    job = dequeue(store)
+    worker = SimpleWorker([rq_queue(store)], connection=rq_queue(store).connection)
+    worker.register_birth()
+    worker.prepare_execution(job)
+    worker.prepare_job_execution(job, remove_from_intermediate_queue=True)
+    return job
+
+
+def rq_queue(store) -> Queue:
+    """The store's RQ queue on a connection that reads RQ's pickled jobs."""
+    return Queue(store.queue.name, connection=Redis.from_url(store.settings.redis_url))
+
+
+def test_a_worker_killed_between_dequeue_and_claim_delays_its_task_one_round(client, fleet):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05, classify=False)
+    store = client.app.state.store
+    # two workers die right after taking a task: one just after RQ's dequeue, one just
+    # before the claim; neither task has a lease, so only the RQ jobs show them
+    stranded = [dequeue(store), start_executing(store)]
+    assert store.in_flight() == {job.id for job in stranded}
+    fleet.start(1)
+    info = wait_until(client, job_id, timeout=60)  # RQ's own cleanup: 10 min, or an hour
+    assert info["status"] == "done", info
+    assert info["progress"]["tasks_requeued"] == 2
+    assert box_set(all_boxes(client, job_id)) == box_set(solved_records("fourbar", 0.05))
+    for job in stranded:
+        assert store.task(*job.args)["runs"] == "1"
+    # the dead workers' RQ jobs left RQ's registries: RQ will not run them again
+    wait_until(client, job_id, ended=(), until=lambda _: not store.in_flight())
+
+
+def test_the_reaper_leaves_waiting_and_claimed_rq_jobs_alone(client):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05, classify=False)
+    store = client.app.state.store
+    reaper = Reaper(store, rq_queue(store).connection)
+    waiting = store.queue.get_job_ids()
+    claimed, lost = start_executing(store), dequeue(store)
+    assert store.claim(*claimed.args, "live-worker", claimed.id) == "running"
+    assert [reaper.round(), reaper.round()] == [0, 1]  # the lost job, once seen twice
+    assert store.queue.get_job_ids() == waiting[2:] + [lost.id]
+    assert [reaper.round(), reaper.round()] == [0, 0]
+    assert store.in_flight() == {claimed.id}
+    assert store.task(job_id, lost.args[1])["state"] == "queued"

@@ -1,7 +1,10 @@
 """Task leases: a heartbeat thread keeps a running task's lease; a reaper re-queues lost ones.
 
 A worker process killed with SIGKILL stops beating; its lease key expires after
-``lease_seconds`` and the reaper of any live worker puts the task back on the queue.
+``lease_seconds`` and the reaper of any live worker puts the task back on the queue. A worker
+killed after RQ took a task's job off the queue but before the task's claim leaves no lease:
+the reaper finds that RQ job still in flight (RQ's intermediate list or started registry) two
+rounds in a row with its task unclaimed, and puts it back on the queue.
 """
 
 from __future__ import annotations
@@ -10,9 +13,12 @@ import logging
 import threading
 import time
 
+from redis import Redis
 from redis.exceptions import RedisError
+from rq.job import Job
 
 from service.store import JobStore
+from worker.enqueue import TASK_FUNCTION
 
 log = logging.getLogger(__name__)
 
@@ -37,8 +43,8 @@ class Lease:
             try:
                 if not self.store.heartbeat(self.job_id, self.task_id, self.token, self.phase):
                     log.warning("task %s of job %s lost its lease", self.task_id, self.job_id)
-            except RedisError:
-                log.exception("heartbeat of task %s failed; trying again", self.task_id)
+            except RedisError as err:
+                log.warning("heartbeat of task %s failed (%s); trying again", self.task_id, err)
 
     def __enter__(self) -> Lease:
         self._thread.start()
@@ -60,17 +66,48 @@ def reap_all(store: JobStore) -> int:
     return count
 
 
-def start_reaper(store: JobStore) -> threading.Thread:
-    """Start a daemon thread that reaps every half lease length."""
+class Reaper:
+    """Re-queues lost tasks: expired leases, and RQ jobs whose worker died before the claim."""
+
+    def __init__(self, store: JobStore, connection: Redis):
+        self.store, self.connection = store, connection
+        self.seen: set[str] = set()
+
+    def round(self) -> int:
+        """One reaper round; returns how many tasks went back on the queue."""
+        return reap_all(self.store) + self.rescue()
+
+    def rescue(self) -> int:
+        """Re-queue the task RQ jobs in flight both now and last round whose task is unclaimed.
+
+        Between RQ's dequeue and the claim a live worker spends milliseconds, a round is half a
+        lease; a job still in flight a round later, unclaimed, was taken by a dead worker.
+        """
+        now = self.store.in_flight()
+        stale, self.seen = sorted(now & self.seen), now
+        rescued = [job.id for job in Job.fetch_many(stale, connection=self.connection)
+                   if job is not None and job.func_name == TASK_FUNCTION
+                   and self.store.rescue(job)]
+        if rescued:
+            log.warning("re-queued RQ jobs whose worker died before claiming them: %s", rescued)
+        return len(rescued)
+
+
+def start_reaper(store: JobStore, connection: Redis) -> threading.Thread:
+    """Start a daemon thread that reaps every half lease length (``connection`` reads RQ jobs)."""
+    reaper = Reaper(store, connection)
+    period = store.settings.lease_seconds / 2
 
     def loop() -> None:
         """Reap forever; a Redis hiccup only skips one round."""
         while True:
             try:
-                reap_all(store)
+                reaper.round()
+            except RedisError as err:
+                log.warning("reaper: redis unreachable (%s), next round in %.1f s", err, period)
             except Exception:
                 log.exception("reaper round failed")
-            time.sleep(store.settings.lease_seconds / 2)
+            time.sleep(period)
 
     thread = threading.Thread(target=loop, name="singmap reaper", daemon=True)
     thread.start()

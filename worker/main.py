@@ -22,8 +22,8 @@ def run_worker(burst: bool = False) -> None:
     """Serve tasks until stopped (or, with ``burst``, until the queue is empty)."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     jobs = store()
-    start_reaper(jobs)
     connection = Redis.from_url(jobs.settings.redis_url)
+    start_reaper(jobs, connection)
     queue = Queue(jobs.settings.queue, connection=connection)
     SimpleWorker([queue], connection=connection).work(burst=burst, with_scheduler=False)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import secrets
 from functools import cache
 
+from rq import get_current_job
 from rq.exceptions import AbandonedJobError
 from rq.job import Job
 
@@ -26,7 +27,7 @@ def run_task(job_id: str, task_id: str) -> str:
     """Run one task of a singmap job: claim its lease, compute, commit; returns what happened."""
     jobs = store()
     token = secrets.token_hex(16)
-    status = jobs.claim(job_id, task_id, token)
+    status = jobs.claim(job_id, task_id, token, get_current_job().id)
     if status in ("gone", "busy"):
         return status
     try:
