@@ -2,6 +2,8 @@
 
 SimpleWorker runs tasks in its own process, so the per-process cache of compiled jobs
 (worker.context) survives from one task to the next, and a SIGKILL takes the task with it.
+A Redis outage ends RQ's work loop (RQ quits on most connection errors); the process waits for
+Redis with backoff and starts a new one, and a pool starts again a process that died.
 """
 
 from __future__ import annotations
@@ -10,40 +12,152 @@ import logging
 import signal
 import subprocess
 import sys
+import time
 
 from redis import Redis
+from redis.exceptions import RedisError
 from rq import Queue, SimpleWorker
 
 from worker.lease import start_reaper
 from worker.tasks import store
 
+log = logging.getLogger(__name__)
+
+RETRY_FIRST = 1.0
+RETRY_MAX = 30.0
+POLL_SECONDS = 0.2
+STOPPED = (0, -signal.SIGTERM, -signal.SIGINT)  # exit statuses of a worker asked to stop
+
+
+class TaskWorker(SimpleWorker):
+    """RQ's SimpleWorker, remembering whether a warm shutdown (SIGTERM, SIGINT) was asked for."""
+
+    stop_asked = False
+
+    def request_stop(self, signum: int, frame: object) -> None:
+        """Note the request, then stop as RQ does (after the running task)."""
+        self.stop_asked = True
+        super().request_stop(signum, frame)
+
+    def unsubscribe(self) -> None:
+        """Stop RQ's command thread without waiting for it: redis-py's ``stop`` joins it, and
+        its poll lasts up to a minute, which held every warm shutdown (and restart) that long.
+        The daemon thread closes its connection when that poll ends."""
+        if self.pubsub_thread:
+            self.pubsub_thread._running.clear()  # what PubSubWorkerThread.stop does, unjoined
+
 
 def run_worker(burst: bool = False) -> None:
-    """Serve tasks until stopped (or, with ``burst``, until the queue is empty)."""
+    """Serve tasks until stopped (or, with ``burst``, until the queue is empty); a work loop that
+    ended any other way (Redis went away) is started again once Redis answers."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     jobs = store()
     connection = Redis.from_url(jobs.settings.redis_url)
     start_reaper(jobs, connection)
     queue = Queue(jobs.settings.queue, connection=connection)
-    SimpleWorker([queue], connection=connection).work(burst=burst, with_scheduler=False)
+    while True:
+        worker = TaskWorker([queue], connection=connection)
+        try:
+            worker.work(burst=burst, with_scheduler=False)
+            if burst:
+                return
+        except RedisError as err:
+            log.warning("worker %s lost redis: %s", worker.name, err)
+        if worker.stop_asked:
+            return
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(signum, leave)
+        recover(worker)
+
+
+def leave(signum: int, _frame: object) -> None:
+    """Signal handler between two work loops: no task runs, so stop at once."""
+    raise SystemExit(0)
+
+
+def recover(worker: TaskWorker) -> None:
+    """Wait until Redis answers (backoff from RETRY_FIRST to RETRY_MAX seconds), then finish the
+    ended work loop's teardown, which RQ could not do without Redis (marks the RQ worker dead,
+    stops its pubsub thread)."""
+    delay = RETRY_FIRST
+    while True:
+        time.sleep(delay)
+        try:
+            worker.teardown()
+            log.warning("redis answers: restarting the RQ worker")
+            return
+        except RedisError as err:
+            delay = min(2 * delay, RETRY_MAX)
+            log.warning("redis unreachable (%s), retrying in %.0f s", err, delay)
+
+
+class Child:
+    """One worker process of a pool, started again after a pause when it dies unasked."""
+
+    def __init__(self, number: int, env: dict[str, str]):
+        self.number, self.env = number, env
+        self.delay = RETRY_FIRST
+        self.start()
+
+    def start(self) -> None:
+        """Start the process."""
+        self.proc = subprocess.Popen([sys.executable, "-m", "worker"], env=self.env)
+        self.started = time.monotonic()
+        self.restart_at: float | None = None
+        self.signalled = False
+
+    def stop(self, signum: int) -> None:
+        """Pass a stop signal on, once per process."""
+        if self.proc.poll() is None and not self.signalled:
+            self.proc.send_signal(signum)
+            self.signalled = True
+
+    def check(self, stopping: bool) -> bool:
+        """Restart the process if it exited abnormally (not on a stop request, and the pool is
+        not stopping) once its pause is over; False when it has ended for good. The pause
+        doubles, up to RETRY_MAX, while the process keeps dying within RETRY_MAX s of its start."""
+        status = self.proc.poll()
+        if status is None:
+            return True
+        if stopping or status in STOPPED:
+            return False
+        now = time.monotonic()
+        if self.restart_at is None:
+            if now - self.started > RETRY_MAX:
+                self.delay = RETRY_FIRST
+            self.restart_at = now + self.delay
+            log.warning("worker %d exited with status %d, restarting in %.0f s",
+                        self.number, status, self.delay)
+            self.delay = min(2 * self.delay, RETRY_MAX)
+        elif now >= self.restart_at:
+            self.start()
+        return True
 
 
 def run_pool(processes: int, env: dict[str, str]) -> int:
-    """Run ``processes`` worker processes and wait for them. SIGTERM is passed on, and Ctrl-C
-    reaches them as the terminal's process group: RQ's warm shutdown lets each finish its task.
-    Returns the worst exit status."""
-    procs = [subprocess.Popen([sys.executable, "-m", "worker"], env=env) for _ in range(processes)]
+    """Run ``processes`` worker processes, restarting any that dies abnormally, until they end.
 
-    def forward(signum: int, _frame: object) -> None:
-        """Pass SIGTERM to every worker."""
-        for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(signum)
+    SIGTERM is passed on; Ctrl-C reaches them as the terminal's process group (the pool only
+    notes it). RQ's warm shutdown lets each finish its task, and none is restarted after a stop.
+    Returns the worst exit status.
+    """
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    children = [Child(number, env) for number in range(processes)]
+    asked: list[int] = []
 
-    previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, forward),
-                signal.SIGINT: signal.signal(signal.SIGINT, signal.SIG_IGN)}
+    def note(signum: int, _frame: object) -> None:
+        """Remember a stop request (the loop below passes SIGTERM on)."""
+        asked.append(signum)
+
+    previous = {signum: signal.signal(signum, note) for signum in (signal.SIGTERM, signal.SIGINT)}
     try:
-        return max(abs(proc.wait()) for proc in procs)
+        while True:
+            if signal.SIGTERM in asked:
+                for child in children:
+                    child.stop(signal.SIGTERM)
+            if not any([child.check(bool(asked)) for child in children]):
+                return max(abs(child.proc.returncode) for child in children)
+            time.sleep(POLL_SECONDS)
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
