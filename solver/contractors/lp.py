@@ -1,13 +1,22 @@
 """The LP shrink (THEORY.md §4.2): bound each y variable over the linear relaxation of a box.
 
-One HiGHS model per system is kept and re-solved: per box only the column bounds, the
-coefficients and right-hand sides of the relaxation rows and the objective change, so every LP
-after the first is a warm start.  Rows, in order: the linear equations ``A x = b``; per square
-``x_k = x_i**2`` on ``[v, u]`` the tangents at ``v`` and ``u`` and the secant; per product
-``x_k = x_i x_j`` the four McCormick inequalities.
+One HiGHS model per system is kept; per box the whole model (column bounds, the coefficients and
+right-hand sides of the relaxation rows) is passed anew, so a box's result depends on the box
+alone, and the LPs of one box (one per variable and sense) warm-start from each other.  Rows, in
+order: the linear equations ``A x = b``; per square ``x_k = x_i**2`` on ``[v, u]`` the tangents at
+``v`` and ``u`` and the secant; per product ``x_k = x_i x_j`` the four McCormick inequalities.
 
-Float safety: every bound moved inward is relaxed outward by ``MARGIN``, and "infeasible" is only
-trusted after a confirming re-solve from a cold basis.
+Rigour (nothing here trusts HiGHS's tolerances):
+
+* the relaxation rows are valid in exact arithmetic: their constants are rounded outward and the
+  one rounded coefficient (the secant's slope ``u + v``) has its error added to the row's bound;
+* a bound taken from an LP is the Neumaier–Shcherbina bound computed from the LP's dual vector
+  ``y`` with proven error bounds (``solver.interval``): for *any* ``y``,
+  ``min c.x >= sum_i y_i beta_i + sum_j min_{x_j in [lo_j, hi_j]} (c - R^T y)_j x_j`` over the
+  polytope, ``beta_i`` the row bound that the sign of ``y_i`` selects; the primal optimum is
+  never used as a bound;
+* "infeasible" is accepted only when a Farkas ray from HiGHS, checked the same way (the bound of
+  ``min 0`` above zero), proves it; otherwise the box is kept and ``uncertified`` counts it.
 """
 
 from __future__ import annotations
@@ -19,23 +28,21 @@ import time
 import highspy
 import numpy as np
 
+from solver.interval import down, gamma, sum_lower, up
 from solver.system import ExpandedSystem
 
-MARGIN = 1e-7
 GRID = 2.0**-32
+PRIMAL_SIMPLEX = 4
+DUAL_SIMPLEX = 1
+ATTAINED_TOL = 1e-9
+MIN_GAIN = 1e-3
 _INF = highspy.kHighsInf
 
 
-
 def _outward_grid(lo: float, hi: float) -> tuple[float, float]:
-    """Relax an LP bound pair by ``MARGIN`` and round it outward onto a fixed grid.
-
-    The grid makes the result independent of which optimal basis the warm start reached, so a
-    box's subtree is the same in every process.
-    """
-    lo = np.floor((lo - MARGIN * (1.0 + abs(lo))) / GRID) * GRID
-    hi = np.ceil((hi + MARGIN * (1.0 + abs(hi))) / GRID) * GRID
-    return lo, hi
+    """Round a bound pair outward onto a fixed grid (a box's bounds then do not depend on the
+    last bits of the dual vector HiGHS returned)."""
+    return float(np.floor(lo / GRID) * GRID), float(np.ceil(hi / GRID) * GRID)
 
 
 def _quiet_highs() -> highspy.Highs:
@@ -62,10 +69,11 @@ class LPShrink:
         self.n_sq = len(system.squares)
         self.lps = 0
         self.seconds = 0.0
+        self.uncertified = 0
         h = _quiet_highs()
         h.setOptionValue("presolve", "off")
         h.setOptionValue("threads", 1)
-        h.setOptionValue("simplex_strategy", 4)
+        h.setOptionValue("simplex_strategy", PRIMAL_SIMPLEX)
         self.h = h
         self._build()
 
@@ -81,6 +89,8 @@ class LPShrink:
         self.n_row = len(index)
         self.start = np.r_[0, np.cumsum(lengths)[:-1]].astype(np.int32)
         self.index = np.concatenate(index).astype(np.int32) if index else np.zeros(0, np.int32)
+        self.row_of = np.repeat(np.arange(self.n_row), lengths)
+        self.col_terms = int(np.bincount(self.index, minlength=s.n_x).max(initial=0)) + 1
         lin = [s.A[r, ix] for r, ix in enumerate(index[: self.n_lin])]
         self.value = np.concatenate(lin + [np.ones(len(self.index) - sum(map(len, lin)))])
         n_lin_nz = sum(map(len, lin))
@@ -90,48 +100,70 @@ class LPShrink:
         self.pr_pos = base + 3 * np.arange(4 * len(s.products)).reshape(-1, 4)
         self.row_lo = np.r_[s.b, np.full(self.n_row - self.n_lin, -_INF)]
         self.row_hi = np.r_[s.b, np.full(self.n_row - self.n_lin, _INF)]
+        self.R = np.zeros((self.n_row, s.n_x))
+        self.abs_R = np.zeros_like(self.R)
+        # |fl(d_j) - d_j| <= gamma(k + 1) (|c_j| + sum_i |R_ij y_i|) for k terms per column; the
+        # doubled gamma also covers the rounding of that bound and of its product with |x_j|.
+        self.d_gamma = 2.0 * gamma(self.col_terms + 2)
+        self.d_tiny = 4.0 * (self.col_terms + 2) * 2.0**-1074
         self.cost = np.zeros(s.n_x)
         self.integrality = np.zeros(s.n_x, dtype=np.int32)
         self.cost_col = 0
 
-    def _pass_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Pass the LP of the box ``[lo, hi]``: bounds, tangents/secants, McCormick rows.
-
-        The whole model is passed anew so that its solution depends on the box alone, not on
-        the history of earlier boxes (which a chain of coefficient edits would carry along).
-        """
+    def _relaxation_rows(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Set the tangent/secant and McCormick rows of the box, valid in exact arithmetic."""
         s, value, row_lo, row_hi = self.system, self.value, self.row_lo, self.row_hi
         r = self.n_lin
         if self.n_sq:
             i = s.squares[:, 1]
             v, u = lo[i], hi[i]
-            value[self.sq_pos] = -np.stack([2.0 * v, 2.0 * u, u + v], axis=1)
-            row_lo[r : r + 3 * self.n_sq] = np.stack([-v * v, -u * u, np.full_like(v, -_INF)],
+            slope = u + v
+            # x_k - 2 v x_i >= -v^2, x_k - 2 u x_i >= -u^2, x_k - (u + v) x_i <= -u v; the
+            # rounded slope's error (at most half an ulp) times |x_i| <= max(|u|, |v|) is added.
+            slope_error = up(0.5 * np.spacing(np.abs(slope)) * np.maximum(np.abs(u), np.abs(v)))
+            value[self.sq_pos] = -np.stack([2.0 * v, 2.0 * u, slope], axis=1)
+            inf = np.full_like(v, _INF)
+            row_lo[r : r + 3 * self.n_sq] = np.stack([-up(v * v), -up(u * u), -inf],
                                                      axis=1).ravel()
-            row_hi[r : r + 3 * self.n_sq] = np.stack([np.full_like(v, _INF),
-                                                     np.full_like(v, _INF), -u * v], axis=1).ravel()
+            row_hi[r : r + 3 * self.n_sq] = np.stack([inf, inf, up(up(-(u * v)) + slope_error)],
+                                                     axis=1).ravel()
             r += 3 * self.n_sq
         if len(s.products):
             i, j = s.products[:, 1], s.products[:, 2]
             a, b, c, d = lo[i], hi[i], lo[j], hi[j]
             # x_k >= c x_i + a x_j - a c ; x_k >= d x_i + b x_j - b d
             # x_k <= d x_i + a x_j - a d ; x_k <= c x_i + b x_j - b c
-            ci = np.stack([c, d, d, c], axis=1)
-            cj = np.stack([a, b, a, b], axis=1)
-            value[self.pr_pos + 1] = -ci
-            value[self.pr_pos + 2] = -cj
+            value[self.pr_pos + 1] = -np.stack([c, d, d, c], axis=1)
+            value[self.pr_pos + 2] = -np.stack([a, b, a, b], axis=1)
             inf = np.full_like(a, _INF)
-            row_lo[r:] = np.stack([-a * c, -b * d, -inf, -inf], axis=1).ravel()
-            row_hi[r:] = np.stack([inf, inf, -a * d, -b * c], axis=1).ravel()
+            row_lo[r:] = np.stack([down(-(a * c)), down(-(b * d)), -inf, -inf], axis=1).ravel()
+            row_hi[r:] = np.stack([inf, inf, up(-(a * d)), up(-(b * c))], axis=1).ravel()
+
+    def _pass_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Pass the LP of the box ``[lo, hi]``: bounds and relaxation rows.
+
+        The whole model is passed anew so that its solution depends on the box alone, not on
+        the history of earlier boxes (which a chain of coefficient edits would carry along).
+        """
+        self._relaxation_rows(lo, hi)
+        self.R[self.row_of, self.index] = self.value
+        np.abs(self.R, out=self.abs_R)
+        self.lo_finite = np.isfinite(self.row_lo)
+        self.hi_finite = np.isfinite(self.row_hi)
+        self.row_lo_0 = np.where(self.lo_finite, self.row_lo, 0.0)
+        self.row_hi_0 = np.where(self.hi_finite, self.row_hi, 0.0)
         self.cost[:] = 0.0
         self.cost_col = 0
-        status = self.h.passModel(s.n_x, self.n_row, len(self.index), 2, 1, 0.0, self.cost, lo, hi,
-                         row_lo, row_hi, self.start, self.index, value, self.integrality)
+        s = self.system
+        status = self.h.passModel(s.n_x, self.n_row, len(self.index), 2, 1, 0.0, self.cost, lo,
+                                  hi, self.row_lo, self.row_hi, self.start, self.index,
+                                  self.value, self.integrality)
         if status == highspy.HighsStatus.kError:
             raise RuntimeError(f"HiGHS refused the LP of a box: {status}")
 
-    def _solve(self, col: int, sense: float) -> tuple[str, float, np.ndarray | None]:
-        """Optimise ``sense * x_col``; return status, optimum of ``x_col`` and the point."""
+    def _solve(self, col: int, sense: float) -> str:
+        """Optimise ``sense * x_col``; return the model status ("optimal", "infeasible" or
+        "unknown")."""
         h = self.h
         if col != self.cost_col:
             h.changeColCost(self.cost_col, 0.0)
@@ -143,53 +175,101 @@ class LPShrink:
         self.lps += 1
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kOptimal:
-            x = np.asarray(h.getSolution().col_value)
-            return "optimal", x[col], x
+            return "optimal"
         if status == highspy.HighsModelStatus.kInfeasible:
-            return "infeasible", np.nan, None
-        return "unknown", np.nan, None
+            return "infeasible"
+        return "unknown"
 
-    def _confirmed_infeasible(self, col: int, sense: float) -> bool:
-        """Re-solve from a cold basis; only a second "infeasible" is trusted."""
-        self.h.clearSolver()
-        status, _, _ = self._solve(col, sense)
-        return status == "infeasible"
+    def _point(self) -> np.ndarray:
+        """The optimal point of the last LP (a hint: never used as a bound)."""
+        return np.fromiter(self.h.getSolution().col_value, float, self.system.n_x)
+
+    def _duals(self) -> np.ndarray:
+        """The row multipliers of the last LP."""
+        return np.fromiter(self.h.getSolution().row_dual, float, self.n_row)
+
+    def safe_lower_bound(self, c: np.ndarray, y: np.ndarray, lo: np.ndarray,
+                         hi: np.ndarray) -> float:
+        """A proven lower bound of ``min c.x`` over the relaxation of the box ``[lo, hi]``
+        (the model last passed), from any multipliers ``y`` of its rows (Neumaier–Shcherbina).
+
+        A multiplier whose row bound is infinite on its side is dropped (any ``y`` gives a
+        bound); ``d = c - R^T y`` is enclosed by its computed value plus a proven error bound.
+        """
+        positive = y > 0
+        y = np.where(np.where(positive, self.lo_finite, self.hi_finite), y, 0.0)
+        y_beta = y * np.where(positive, self.row_lo_0, self.row_hi_0)
+        d = c - y @ self.R
+        d_error = self.d_gamma * (np.abs(c) + np.abs(y) @ self.abs_R) + self.d_tiny
+        column = np.minimum(d * lo, d * hi)
+        return sum_lower(np.concatenate([y_beta, column, -d_error * np.maximum(-lo, hi)]))
+
+    def _certified_infeasible(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """Whether a dual ray proves the LP of the box infeasible (the primal simplex that found
+        it infeasible leaves no ray: the dual simplex is re-run from a cold start for one)."""
+        h = self.h
+        _, has_ray, ray = h.getDualRay()
+        if not has_ray:
+            h.setOptionValue("simplex_strategy", DUAL_SIMPLEX)
+            h.clearSolver()
+            h.run()
+            self.lps += 1
+            _, has_ray, ray = h.getDualRay()
+            h.setOptionValue("simplex_strategy", PRIMAL_SIMPLEX)
+        if not has_ray:
+            return False
+        ray = np.asarray(ray, dtype=float)
+        zero = np.zeros(self.system.n_x)
+        return any(self.safe_lower_bound(zero, sign * ray, lo, hi) > 0.0 for sign in (1.0, -1.0))
 
     def shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float = 0.0,
                max_vars: int | None = None):
-        """Return the shrunk ``(lo, hi)`` of a box, or ``None`` if the relaxation is empty.
+        """Return the shrunk ``(lo, hi)`` of a box, or ``None`` if the relaxation is proven empty.
 
         The widest ``max_vars`` y variables (all by default) are optimised, none narrower than
-        ``min_width``.  A bound already attained by an earlier LP's optimal point needs no LP.
+        ``min_width``.  A bound already attained by an earlier LP's optimal point needs no LP,
+        and an LP whose optimum would move its bound by less than ``MIN_GAIN`` of the width gets
+        no proof (skipping never loses a solution: the bound is only left as it was).
         """
         lo, hi = lo.copy(), hi.copy()
         self._pass_box(lo, hi)
-        n_y = self.system.n_y
-        tol = 1e-9
-        done_lo = np.zeros(n_y, dtype=bool)
-        done_hi = np.zeros(n_y, dtype=bool)
-        done_lo |= (hi[:n_y] - lo[:n_y]) <= min_width
-        done_hi |= done_lo
+        n_y, n_x = self.system.n_y, self.system.n_x
+        done_lo = (hi[:n_y] - lo[:n_y]) <= min_width
+        done_hi = done_lo.copy()
         for j in np.argsort(lo[:n_y] - hi[:n_y], kind="stable")[:max_vars]:
             for sense, done in ((1.0, done_lo), (-1.0, done_hi)):
                 if done[j]:
                     continue
-                status, val, x = self._solve(int(j), sense)
+                status = self._solve(int(j), sense)
                 if status == "infeasible":
-                    if self._confirmed_infeasible(int(j), sense):
+                    if self._certified_infeasible(lo, hi):
                         return None
+                    self.uncertified += 1
                     continue
                 if status != "optimal":
                     continue
-                y = x[:n_y]
-                done_lo |= y <= lo[:n_y] + tol
-                done_hi |= y >= hi[:n_y] - tol
+                x = self._point()
+                done_lo |= x[:n_y] <= lo[:n_y] + ATTAINED_TOL
+                done_hi |= x[:n_y] >= hi[:n_y] - ATTAINED_TOL
                 done[j] = True
-                new_lo, new_hi = _outward_grid(val, val)
-                if sense > 0 and new_lo > lo[j]:
-                    lo[j] = min(new_lo, hi[j])
-                    self.h.changeColBounds(int(j), lo[j], hi[j])
-                elif sense < 0 and new_hi < hi[j]:
-                    hi[j] = max(new_hi, lo[j])
-                    self.h.changeColBounds(int(j), lo[j], hi[j])
+                gain = sense * (x[j] - (lo[j] if sense > 0 else hi[j]))
+                if gain <= MIN_GAIN * (hi[j] - lo[j]):
+                    continue  # not worth a proof: the bound is left as it was
+                c = np.zeros(n_x)
+                c[j] = sense
+                bound = self.safe_lower_bound(c, self._duals(), lo, hi)
+                if sense > 0:
+                    new = _outward_grid(bound, bound)[0]
+                    if new > hi[j]:
+                        return None
+                    if new > lo[j]:
+                        lo[j] = new
+                        self.h.changeColBounds(int(j), lo[j], hi[j])
+                else:
+                    new = _outward_grid(-bound, -bound)[1]
+                    if new < lo[j]:
+                        return None
+                    if new < hi[j]:
+                        hi[j] = new
+                        self.h.changeColBounds(int(j), lo[j], hi[j])
         return lo, hi

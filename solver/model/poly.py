@@ -12,6 +12,8 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
+from solver.interval import widen
+
 Monomial = tuple[tuple[int, int], ...]
 
 EPS = np.finfo(float).eps
@@ -165,11 +167,6 @@ def interval_mul(
     low = np.minimum(np.minimum(p1, p2), np.minimum(p3, p4))
     high = np.maximum(np.maximum(p1, p2), np.maximum(p3, p4))
     return low, high
-
-
-def widen(lo: np.ndarray, hi: np.ndarray, slack: np.ndarray | float = 0.0):
-    """Move ``[lo, hi]`` outward by ``slack`` and then one more ulp on each side."""
-    return np.nextafter(lo - slack, -np.inf), np.nextafter(hi + slack, np.inf)
 
 
 class PolyArray:
