@@ -82,7 +82,7 @@ def sample_records(model: Model, sigma: float, sample: list[int]) -> list[dict]:
     records = []
     for spec, boxes in zip((FORWARD, INVERSE), sample, strict=True):
         system = build_system(model, spec)
-        found = solve_paver(system).run(sigma, limits=Limits(max_boxes=boxes)).solutions
+        found = solve_paver(system, model).run(sigma, limits=Limits(max_boxes=boxes)).solutions
         records += records_from_boxes(model, system, found)
     return records
 

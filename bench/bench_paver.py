@@ -33,9 +33,10 @@ JOBS = {
 def run_job(name: str) -> dict:
     """One timed run of a job, from compiled system to solution boxes."""
     path, spec, sigma = JOBS[name]
-    system = build_system(compile_mechanism(load_mechanism(EXAMPLES / path)), spec)
+    model = compile_mechanism(load_mechanism(EXAMPLES / path))
+    system = build_system(model, spec)
     wall, cpu = time.perf_counter(), time.process_time()
-    result = solve_paver(system).run(sigma)
+    result = solve_paver(system, model).run(sigma)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     st = result.stats
     return {

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from solver.contractors import Linearization, LPShrink, Propagation
+from solver.contractors import Linearization, LPShrink, Propagation, WeylContractor
 from solver.system import ExpandedSystem
 
 RHO = 0.9
@@ -41,7 +41,9 @@ class PaveStats:
     boxes_processed: int = 0
     splits: int = 0
     empty_by_propagation: int = 0
+    empty_by_weyl: int = 0
     empty_by_lp: int = 0
+    lp_uncertified: int = 0
     lps: int = 0
     lp_seconds: float = 0.0
     solutions: int = 0
@@ -85,10 +87,12 @@ class Paver:
     """Solve one system over boxes; keeps the system's contractors (and LP model) for reuse."""
 
     def __init__(self, system: ExpandedSystem, measure: str = "y", lp_factor: float = LP_FACTOR,
-                 lp_floor: float = 0.0):
+                 lp_floor: float = 0.0, certificate: WeylContractor | None = None):
         """``measure`` says which variables are bisected and held against sigma: ``"y"`` all
-        y variables (kernel vectors included), ``"q"`` only the model coordinates."""
+        y variables (kernel vectors included), ``"q"`` only the model coordinates;
+        ``certificate`` drops the boxes on which a kernel matrix provably keeps full rank."""
         self.system = system
+        self.certificate = certificate
         self.n_split = {"y": system.n_y, "q": system.n_q}[measure]
         self.propagate = Propagation(system)
         self.linearize = Linearization(system)
@@ -106,8 +110,13 @@ class Paver:
         return np.max(hi[..., :n] - lo[..., :n], axis=-1)
 
     def _cheap(self, lo: np.ndarray, hi: np.ndarray, sigma: float):
-        """Propagation and linearization on a batch, alternated while a box shrinks enough."""
+        """Propagation, the Weyl certificate and linearization on a batch, the first and last
+        alternated while a box shrinks enough; also returns which boxes the certificate emptied."""
         lo, hi, empty = self.propagate(lo, hi)
+        certified = np.zeros(len(lo), dtype=bool)
+        if self.certificate is not None and not empty.all():
+            certified[~empty] = self.certificate(lo[~empty], hi[~empty])
+            empty |= certified
         active = ~empty & (self.sizes(lo, hi) >= sigma)
         for _ in range(MAX_CHEAP_ROUNDS):
             (idx,) = np.nonzero(active)
@@ -121,7 +130,7 @@ class Paver:
             empty[idx] |= e2 | e3
             after = self.sizes(l2, h2)
             active[idx] = ~empty[idx] & (after < RHO * before) & (after >= sigma)
-        return lo, hi, empty
+        return lo, hi, empty, certified
 
     def _holds_solution(self, lo: np.ndarray, hi: np.ndarray, empty: np.ndarray,
                         sigma: float) -> np.ndarray:
@@ -145,10 +154,11 @@ class Paver:
             if size < sigma:
                 return lo, hi
             small = size < self.full_lp_width(sigma)
-            lps, lp_seconds = self.lp.lps, self.lp.seconds
+            lps, lp_seconds, uncertified = self.lp.lps, self.lp.seconds, self.lp.uncertified
             shrunk = self.lp.shrink(lo, hi, min_width=0.5 * sigma, max_vars=1 if small else None)
             stats.lps += self.lp.lps - lps
             stats.lp_seconds += self.lp.seconds - lp_seconds
+            stats.lp_uncertified += self.lp.uncertified - uncertified
             if shrunk is None:
                 stats.empty_by_lp += 1
                 return None
@@ -171,8 +181,8 @@ class Paver:
         stop = False
         while stack and not stop:
             batch = [stack.pop() for _ in range(min(BATCH, len(stack)))]
-            lo, hi, empty = self._cheap(np.stack([b[0] for b in batch]),
-                                        np.stack([b[1] for b in batch]), sigma)
+            lo, hi, empty, certified = self._cheap(np.stack([b[0] for b in batch]),
+                                                   np.stack([b[1] for b in batch]), sigma)
             solved = self._holds_solution(lo, hi, empty, sigma)
             children: list[np.ndarray] = []
             for t in range(len(batch)):
@@ -181,6 +191,9 @@ class Paver:
                     stop = True
                     break
                 stats.boxes_processed += 1
+                if certified[t]:
+                    stats.empty_by_weyl += 1
+                    continue
                 if empty[t]:
                     stats.empty_by_propagation += 1
                     continue
@@ -213,17 +226,21 @@ def _limit_reached(limits: Limits, stats: PaveStats, t0: float, solutions: list)
     return limits.max_seconds is not None and time.perf_counter() - t0 >= limits.max_seconds
 
 
-def solve_paver(system: ExpandedSystem) -> Paver:
-    """The paver of a solve (CLI and workers alike): sigma is held against the model coordinates,
-    the mechanism's own variables, so a kernel vector need not be resolved to sigma; on systems
-    with kernel vectors full LP shrinks go down to ``KERNEL_LP_FACTOR * sigma`` but not below
-    boxes ``KERNEL_LP_FLOOR`` wide, where the relaxed bilinear kernel equations make them pay
-    (forward system at 0.1: 23 % fewer boxes than with ``LP_FACTOR``, against 1 % on the
-    configuration space for 2.6x the time; without the floor, the inverse system at 0.05 gave
-    every box of its fold surface a full shrink and did not finish in 46 minutes)."""
-    if system.n_y == system.n_q:
+def solve_paver(system: ExpandedSystem, model) -> Paver:
+    """The paver of a solve (CLI and workers alike) of a system built from ``model``.
+
+    Sigma is held against the model coordinates, the mechanism's own variables, so a kernel
+    vector need not be resolved to sigma.  On systems with kernel vectors the Weyl contractor
+    drops boxes where the kernel's matrix provably keeps full rank, and full LP shrinks go down
+    to ``KERNEL_LP_FACTOR * sigma`` but not below boxes ``KERNEL_LP_FLOOR`` wide, where the
+    relaxed bilinear kernel equations make them pay (forward system at 0.1: 23 % fewer boxes
+    than with ``LP_FACTOR``, against 1 % on the configuration space for 2.6x the time; without
+    the floor, the inverse system at 0.05 gave every box of its fold surface a full shrink and
+    did not finish in 46 minutes)."""
+    if not system.kernels:
         return Paver(system, measure="q")
-    return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR)
+    return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,
+                 certificate=WeylContractor(model, system.kernels))
 
 
 def pave(system: ExpandedSystem, sigma: float, boxes: np.ndarray | None = None,

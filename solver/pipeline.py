@@ -137,7 +137,8 @@ def _init_worker(mechanism: dict, sources: tuple[str, ...], sigma: float, classi
     """Build, once per process, the model, a paver per system and the classifier."""
     model = compile_mechanism(load_mechanism(mechanism))
     _worker["model"] = model
-    _worker["pavers"] = {name: solve_paver(build_system(model, SPECS[name])) for name in sources}
+    _worker["pavers"] = {name: solve_paver(build_system(model, SPECS[name]), model)
+                         for name in sources}
     if classify:
         _worker["classifier"] = Classifier(model, sigma)
 

@@ -4,6 +4,7 @@
 ``x_k = x_i * x_j`` (``products``).  The first ``n_y`` variables are the *y* variables of the
 quadratic system (model coordinates first, then the kernel vectors ``xi``); they are the ones
 bisected and measured against ``sigma``.  The rest are auxiliaries (squares, products, slacks).
+``kernels`` names the kernel conditions (``solver.model.Kernel``) the system was built with.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ class ExpandedSystem:
     n_q: int
     xi_index: dict[str, np.ndarray] = field(default_factory=dict)
     source: str = "config"
+    kernels: tuple = ()
 
     @property
     def n_x(self) -> int:

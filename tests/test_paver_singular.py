@@ -30,8 +30,8 @@ def singular_points(model, block: str, count: int) -> list[np.ndarray]:
 
 
 PAVERS = {
-    "full LPs": lambda system: Paver(system, lp_factor=0.0),
-    "default": Paver,
+    "full LPs": lambda system, model: Paver(system, lp_factor=0.0),
+    "default": lambda system, model: Paver(system),
     "solve": solve_paver,
 }
 
@@ -43,7 +43,7 @@ def test_known_singular_points_lie_in_solution_boxes(block: str, paver_of) -> No
     (sigma on q only)."""
     model = example("planar_2dof")
     system = build_system(model, FORWARD if block == "L_I" else INVERSE)
-    paver = paver_of(system)
+    paver = paver_of(system, model)
     rng = np.random.default_rng(3)
     for x in singular_points(model, block, 4):
         # A box of the q coordinates around the point (off-centre), xi free in [-1, 1].

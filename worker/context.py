@@ -36,7 +36,7 @@ class JobContext:
 def build_context(mechanism: dict, sigma: float, classify: bool) -> JobContext:
     """Compile a mechanism and build its systems (raises MechanismError for a bad one)."""
     model = compile_mechanism(load_mechanism(mechanism))
-    pavers = {source: solve_paver(build_system(model, SPECS[source])) for source in SOURCES}
+    pavers = {source: solve_paver(build_system(model, SPECS[source]), model) for source in SOURCES}
     return JobContext(model, sigma, classify, pavers)
 
 

@@ -137,6 +137,7 @@ def build_system(model: Model, spec: SystemSpec) -> ExpandedSystem:
         n_q=model.n_q,
         xi_index=xi_index,
         source=spec.name,
+        kernels=spec.kernels,
     )
 
 
