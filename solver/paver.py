@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from solver.contractors import Linearization, LPShrink, Propagation, WeylContractor
+from solver.contractors import KernelContractor, Linearization, LPShrink, Propagation
 from solver.system import ExpandedSystem
 
 RHO = 0.9
@@ -87,12 +87,13 @@ class Paver:
     """Solve one system over boxes; keeps the system's contractors (and LP model) for reuse."""
 
     def __init__(self, system: ExpandedSystem, measure: str = "y", lp_factor: float = LP_FACTOR,
-                 lp_floor: float = 0.0, certificate: WeylContractor | None = None):
+                 lp_floor: float = 0.0, kernel: KernelContractor | None = None):
         """``measure`` says which variables are bisected and held against sigma: ``"y"`` all
         y variables (kernel vectors included), ``"q"`` only the model coordinates;
-        ``certificate`` drops the boxes on which a kernel matrix provably keeps full rank."""
+        ``kernel`` drops the boxes on which a kernel matrix provably keeps full rank and
+        narrows the kernel vectors of the others."""
         self.system = system
-        self.certificate = certificate
+        self.kernel = kernel
         self.n_split = {"y": system.n_y, "q": system.n_q}[measure]
         self.propagate = Propagation(system)
         self.linearize = Linearization(system)
@@ -110,12 +111,14 @@ class Paver:
         return np.max(hi[..., :n] - lo[..., :n], axis=-1)
 
     def _cheap(self, lo: np.ndarray, hi: np.ndarray, sigma: float):
-        """Propagation, the Weyl certificate and linearization on a batch, the first and last
-        alternated while a box shrinks enough; also returns which boxes the certificate emptied."""
+        """Propagation, the kernel contractor and linearization on a batch, the first and last
+        alternated while a box shrinks enough; also returns which boxes the kernel contractor
+        emptied (its Weyl certificate)."""
         lo, hi, empty = self.propagate(lo, hi)
         certified = np.zeros(len(lo), dtype=bool)
-        if self.certificate is not None and not empty.all():
-            certified[~empty] = self.certificate(lo[~empty], hi[~empty])
+        if self.kernel is not None and not empty.all():
+            live = ~empty
+            lo[live], hi[live], certified[live] = self.kernel(lo[live], hi[live])
             empty |= certified
         active = ~empty & (self.sizes(lo, hi) >= sigma)
         for _ in range(MAX_CHEAP_ROUNDS):
@@ -230,8 +233,9 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     """The paver of a solve (CLI and workers alike) of a system built from ``model``.
 
     Sigma is held against the model coordinates, the mechanism's own variables, so a kernel
-    vector need not be resolved to sigma.  On systems with kernel vectors the Weyl contractor
-    drops boxes where the kernel's matrix provably keeps full rank, and full LP shrinks go down
+    vector need not be resolved to sigma.  On systems with kernel vectors the kernel contractor
+    drops boxes where the kernel's matrix provably keeps full rank and narrows the kernel
+    vectors of the others to the tube the Weyl bound leaves them, and full LP shrinks go down
     to ``KERNEL_LP_FACTOR * sigma`` but not below boxes ``KERNEL_LP_FLOOR`` wide, where the
     relaxed bilinear kernel equations make them pay (forward system at 0.1: 23 % fewer boxes
     than with ``LP_FACTOR``, against 1 % on the configuration space for 2.6x the time; without
@@ -240,7 +244,7 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     if not system.kernels:
         return Paver(system, measure="q")
     return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,
-                 certificate=WeylContractor(model, system.kernels))
+                 kernel=KernelContractor(model, system))
 
 
 def pave(system: ExpandedSystem, sigma: float, boxes: np.ndarray | None = None,
