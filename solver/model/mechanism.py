@@ -216,7 +216,7 @@ def _path(loc: tuple, field: str = "") -> str:
     return path or "document"
 
 
-def _from_validation(err: ValidationError) -> MechanismError:
+def validation_error(err: ValidationError) -> MechanismError:
     """The first error of a pydantic ValidationError as a MechanismError with its path."""
     errors = err.errors()
     first = errors[0]
@@ -231,7 +231,10 @@ def _from_validation(err: ValidationError) -> MechanismError:
 
 
 def load_mechanism(source: str | Path | dict[str, Any]) -> Mechanism:
-    """Read (a path) or take (a dict) a mechanism and validate it; raises MechanismError."""
+    """Read (a path) or take (a dict) a mechanism and validate it; raises MechanismError.
+
+    A document with ``"format": "linkage"`` is first derived into the equation format.
+    """
     if isinstance(source, dict):
         data = source
     else:
@@ -251,7 +254,18 @@ def load_mechanism(source: str | Path | dict[str, Any]) -> Mechanism:
             raise MechanismError("json", "JSON nested too deeply") from None
     if not isinstance(data, dict):
         raise MechanismError("document", "a mechanism must be a JSON object")
+    kind = data.get("format", "equations")
+    if kind == "linkage":
+        # Imported here: the linkage compiler builds on this module and on compile.py.
+        from solver.model.linkage import derive
+
+        data = derive(data)
+    elif kind == "equations":
+        data = {key: value for key, value in data.items() if key != "format"}
+    else:
+        raise MechanismError("format", f"unknown format {kind!r} (\"equations\", the default, "
+                                       "or \"linkage\")")
     try:
         return Mechanism.model_validate(data)
     except ValidationError as err:
-        raise _from_validation(err) from None
+        raise validation_error(err) from None
