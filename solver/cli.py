@@ -1,4 +1,4 @@
-"""The ``singmap`` command line: solve, classify, plot, and the service's serve/worker/submit."""
+"""The ``singmap`` command line: solve, classify, build, plot, and the service's serve/worker/submit."""
 
 from __future__ import annotations
 
@@ -65,6 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
     classify.add_argument(
         "--refine-floor", type=_positive(float), help="split ambiguous boxes down to this width"
     )
+
+    build = commands.add_parser("build", help="write the equations derived from a linkage file")
+    build.add_argument("mechanism", type=Path, help="linkage (or equation-format) JSON file")
+    build.add_argument("-o", "--output", type=Path, default=Path("mechanism.json"))
 
     plot = commands.add_parser("plot", help="draw the boxes of a solve or classify output")
     plot.add_argument("result", type=Path)
@@ -139,6 +143,26 @@ def _report(path: Path, boxes: int, stats: dict) -> None:
     print(f"singmap: wrote {path} ({boxes} boxes, {stats['seconds']:.1f} s)", file=sys.stderr)
 
 
+def _run_build(args: argparse.Namespace) -> None:
+    """``singmap build``: write a mechanism in the equation format (derived from a linkage)."""
+    mechanism = load_mechanism(args.mechanism).model_dump(mode="json", exclude_none=True)
+    args.output.write_text(_listing(mechanism), encoding="utf-8")
+    print(f"singmap: wrote {args.output} ({len(mechanism['variables'])} variables, "
+          f"{len(mechanism['equations'])} equations)", file=sys.stderr)
+
+
+def _listing(document: dict) -> str:
+    """JSON text with one line per key and per item of a top-level list (easy to edit)."""
+    parts = []
+    for key, value in document.items():
+        if isinstance(value, list):
+            items = ",\n".join(f"    {json.dumps(item)}" for item in value)
+            parts.append(f"  {json.dumps(key)}: [\n{items}\n  ]")
+        else:
+            parts.append(f"  {json.dumps(key)}: {json.dumps(value)}")
+    return "{\n" + ",\n".join(parts) + "\n}\n"
+
+
 def _run_plot(args: argparse.Namespace) -> None:
     """``singmap plot``: draw a projection of the boxes of a result file."""
     from solver import io, plot
@@ -187,6 +211,7 @@ def _run_submit(args: argparse.Namespace) -> None:
 COMMANDS: dict[str, Callable[[argparse.Namespace], int | None]] = {
     "solve": _run_solve,
     "classify": _run_classify,
+    "build": _run_build,
     "plot": _run_plot,
     "serve": _run_serve,
     "worker": _run_worker,
