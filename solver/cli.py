@@ -1,4 +1,4 @@
-"""The ``singmap`` command line: solve, classify, build, plot, and the service's serve/worker/submit."""
+"""The ``singmap`` command line: solve, classify, build, plot, and the service commands."""
 
 from __future__ import annotations
 

@@ -22,8 +22,9 @@ def grubler(bodies: int, joints: int) -> int:
     return 3 * (bodies - 1) - 2 * joints
 
 
-def assemble(model: Model) -> np.ndarray | None:
-    """User values (declaration order, radians) of a configuration inside every range, or None.
+def assemble(model: Model) -> np.ndarray:
+    """User values (declaration order, radians) of configurations inside every range, one per
+    row (none if the linkage does not assemble).
 
     Gauss–Newton with minimum-norm steps on the loop equations from seeded random starts;
     fixed variables (``value``) stay fixed. Deterministic.
@@ -49,23 +50,25 @@ def assemble(model: Model) -> np.ndarray | None:
         inside = np.all((u >= lo - BOUND_TOLERANCE) & (u <= hi + BOUND_TOLERANCE), axis=1)
         good = np.flatnonzero((residual < RESIDUAL) & inside)
         if good.size:
-            return u[good[0]]
-    return None
+            return u[good]
+    return u[:0]
 
 
 def check_mobility(model: Model, equation_joints: list[str]) -> np.ndarray:
     """An assembled configuration at which L has full row rank N; MechanismError if the
-    linkage cannot be assembled in its ranges or its equations are dependent there.
+    linkage cannot be assembled in its ranges or its equations are dependent at every
+    configuration found.
 
     ``equation_joints[i]`` names what equation ``i`` comes from (for the message).
     """
-    u = assemble(model)
-    if u is None:
+    found = assemble(model)
+    if not len(found):
         raise MechanismError("joints", "no configuration found: the linkage cannot be "
                              "assembled with its dimensions inside the joint and output ranges")
-    L = model.L_at(model.q_of(u))
-    left, s, _ = np.linalg.svd(L)
-    rank = int(np.sum(s > RANK_TOLERANCE * max(1.0, s[0])))
+    left, s, _ = np.linalg.svd(model.L_at(model.q_of(found)))
+    ranks = np.sum(s > RANK_TOLERANCE * np.maximum(1.0, s[:, :1]), axis=1)
+    best = int(np.argmax(ranks))  # a singular configuration may be found; take a regular one
+    rank, left, u = int(ranks[best]), left[best], found[best]
     if rank < model.N:
         weights = np.abs(left[:, rank:]).max(axis=1)
         names = sorted({equation_joints[i] for i in np.flatnonzero(weights > 1e-6)})

@@ -1,0 +1,322 @@
+"""The linkage format (issue 13): derived equations checked at configurations computed
+independently (numpy forward kinematics), equivalence with the hand-written examples, the
+classes at known singular configurations, sections, and the user errors."""
+
+import copy
+import json
+from math import pi
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solver.classify import Classifier
+from solver.model import MechanismError, compile_mechanism, load_mechanism
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
+LINKAGES = EXAMPLES / "linkages"
+RNG_SEED = 5
+
+
+def model_of(name: str):
+    """The compiled model of an example linkage."""
+    return compile_mechanism(load_mechanism(LINKAGES / f"{name}.json"))
+
+
+def linkage(name: str) -> dict:
+    """An example linkage document (a fresh copy to modify)."""
+    return json.loads((LINKAGES / f"{name}.json").read_text())
+
+
+def angle(v: np.ndarray) -> float:
+    """The direction angle of a planar vector."""
+    return float(np.arctan2(v[1], v[0]))
+
+
+def rot(t: float) -> np.ndarray:
+    """The planar rotation by t."""
+    return np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+
+
+def circles(c1, r1, c2, r2, side: int) -> np.ndarray | None:
+    """A meeting point of the circles (c1, r1) and (c2, r2) (side +1 or -1), or None."""
+    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
+    d = np.linalg.norm(c2 - c1)
+    if d > r1 + r2 or d < abs(r1 - r2) or d == 0:
+        return None
+    a = (r1**2 - r2**2 + d**2) / (2 * d)
+    h = np.sqrt(max(r1**2 - a**2, 0.0))
+    e = (c2 - c1) / d
+    return c1 + a * e + side * h * np.array([-e[1], e[0]])
+
+
+def residual(model, values: dict[str, float]) -> float:
+    """The largest loop residual at user values given by name."""
+    u = np.array([values[v.name] for v in model.mechanism.variables])
+    return float(np.abs(model.phi_at(model.q_of(u))[: model.N]).max())
+
+
+def roles(model) -> dict[str, set[str]]:
+    """Variable names by role."""
+    out: dict[str, set[str]] = {"input": set(), "output": set(), "passive": set()}
+    for v in model.mechanism.variables:
+        out[v.role].add(v.name)
+    return out
+
+
+# Forward kinematics of each example, written from its geometry (not from the derived text).
+
+def fourbar(a: float, side: int) -> dict | None:
+    """Crank angle a: the four-bar A = 0, D = (4, 0), AB = 2, BC = 4, DC = 3."""
+    B, D = 2 * np.array([np.cos(a), np.sin(a)]), np.array([4.0, 0.0])
+    C = circles(B, 4, D, 3, side)
+    return None if C is None else {"A": a, "th_coupler": angle(C - B), "D": angle(C - D)}
+
+
+def fivebar(a1: float, a2: float, side: int) -> dict | None:
+    """Input angles: the five-bar A1 = 0, A2 = (2, 0), proximal 1.5, distal 2."""
+    B1 = 1.5 * np.array([np.cos(a1), np.sin(a1)])
+    B2 = np.array([2.0, 0.0]) + 1.5 * np.array([np.cos(a2), np.sin(a2)])
+    P = circles(B1, 2, B2, 2, side)
+    if P is None:
+        return None
+    return {"tA1": a1, "tA2": a2, "th_dist1": angle(P - B1), "th_dist2": angle(P - B2),
+            "x": P[0], "y": P[1]}
+
+
+def rpr3(x: float, y: float, phi: float) -> dict:
+    """Platform pose: the 3-RPR leg lengths and angles (inverse kinematics)."""
+    base = np.array([[0, 0], [1.5, 0], [0.4, 1.2]])
+    plat = np.array([[0, 0], [0.6, 0], [0.25, 0.45]])
+    values = {"x": x, "y": y, "phi": phi}
+    for i in range(3):
+        leg = np.array([x, y]) + rot(phi) @ plat[i] - base[i]
+        values[f"r{i + 1}"], values[f"th_cyl{i + 1}"] = np.linalg.norm(leg), angle(leg)
+    return values
+
+
+def slider_crank(t: float) -> dict:
+    """Crank angle t: the in-line slider-crank, crank 1, rod 2.5."""
+    B = np.array([np.cos(t), np.sin(t)])
+    s = np.cos(t) + np.sqrt(2.5**2 - np.sin(t) ** 2)
+    return {"t": t, "s": s, "th_rod": angle(np.array([s, 0.0]) - B)}
+
+
+def stephenson(a: float, side1: int, side2: int) -> dict | None:
+    """Crank angle a: the Stephenson III six-bar, four-bar first, then the dyad E-G-F."""
+    B, D, F = 1.5 * np.array([np.cos(a), np.sin(a)]), np.array([4.0, 0]), np.array([2.0, 4])
+    C = circles(B, 3.5, D, 3, side1)
+    if C is None:
+        return None
+    tc = angle(C - B)
+    E = B + rot(tc) @ np.array([1.5, 1.5])
+    G = circles(E, 2.5, F, 2, side2)
+    if G is None:
+        return None
+    return {"A": a, "th_coupler": tc, "th_rocker": angle(C - D), "th_link5": angle(G - E),
+            "F": angle(G - F)}
+
+
+def planar_2dof(ta: float, te: float, s1: int, s2: int) -> dict | None:
+    """Input angles: the paper's manipulator (A = (-2, 0), D = 0, E = (1, 0))."""
+    A, D, E = np.array([-2.0, 0]), np.zeros(2), np.array([1.0, 0])
+    B = A + np.array([np.cos(ta), np.sin(ta)])
+    C = circles(B, 1, D, 2, s1)
+    if C is None:
+        return None
+    F = E + 3 * np.array([np.cos(te), np.sin(te)])
+    G = circles(C, 1.5, F, 2, s2)
+    if G is None:
+        return None
+    return {"A": ta, "E": te, "th_BC": angle(C - B), "th_DC": angle(C - D),
+            "th_CG": angle(G - C), "th_GF": angle(F - G), "x": G[0], "y": G[1]}
+
+
+def configurations(fk, count: int, *ranges) -> list[dict]:
+    """``count`` configurations of ``fk`` at random arguments (skipping unassemblable ones)."""
+    rng = np.random.default_rng(RNG_SEED)
+    found = []
+    while len(found) < count:
+        args = [rng.uniform(lo, hi) if isinstance(lo, float) else rng.choice((lo, hi))
+                for lo, hi in ranges]
+        values = fk(*args)
+        if values is not None:
+            found.append(values)
+    return found
+
+
+SIDES = (-1, 1)
+CASES = {
+    "fourbar": (fourbar, [(-pi, pi), SIDES], {"A"}, {"D"}),
+    "fivebar": (fivebar, [(-pi, pi), (-pi, pi), SIDES], {"tA1", "tA2"}, {"x", "y"}),
+    "3rpr": (rpr3, [(0.3, 1.0), (0.3, 0.8), (-0.5, 0.5)], {"r1", "r2", "r3"},
+             {"x", "y", "phi"}),
+    "slider_crank": (slider_crank, [(-pi, pi)], {"t"}, {"s"}),
+    "stephenson6": (stephenson, [(-pi, pi), SIDES, SIDES], {"A"}, {"F"}),
+    "planar_2dof": (planar_2dof, [(-pi, pi), (-pi, pi), SIDES, SIDES], {"A", "E"}, {"x", "y"}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_derived_equations_vanish_on_independent_configurations(name):
+    fk, ranges, inputs, outputs = CASES[name]
+    model = model_of(name)
+    assert roles(model)["input"] == inputs and roles(model)["output"] == outputs
+    for values in configurations(fk, 8, *ranges):
+        assert residual(model, values) < 1e-9
+    # and they are not satisfied by a perturbed configuration
+    values = dict(configurations(fk, 1, *ranges)[0])
+    name = next(iter(roles(model)["passive"]))
+    values[name] += 0.1
+    assert residual(model, values) > 1e-3
+
+
+@pytest.mark.parametrize(("hand", "link", "names"), [
+    ("fourbar", "fourbar", {"t1": "A", "t2": "th_coupler", "t3": "D"}),
+    ("planar_2dof", "planar_2dof", {"x": "x", "y": "y", "tA": "A", "tE": "E", "tB": "th_BC",
+                                    "tC": "th_CG", "tD": "th_DC", "tG": "th_GF"}),
+])
+def test_same_singularity_set_as_the_hand_written_file(hand, link, names):
+    """Phi_linkage = M Phi_hand for an invertible constant M, so L_linkage = M L_hand and every
+    rank (hence every singularity and class) is the same at every configuration."""
+    by_hand = compile_mechanism(load_mechanism(EXAMPLES / f"{hand}.json"))
+    derived = model_of(link)
+    assert {v.name: v.role for v in by_hand.mechanism.variables} == {
+        h: next(v.role for v in derived.mechanism.variables if v.name == d)
+        for h, d in names.items()}
+    rng = np.random.default_rng(RNG_SEED)
+    column = dict(zip(names, rng.uniform(-3, 3, (len(names), 40)), strict=True))
+    hand_of = {d: h for h, d in names.items()}
+    u_hand = np.stack([column[v.name] for v in by_hand.mechanism.variables], axis=1)
+    u_derived = np.stack([column[hand_of[v.name]] for v in derived.mechanism.variables], axis=1)
+    phi_h = by_hand.phi_at(by_hand.q_of(u_hand))[:, : by_hand.N]
+    phi_d = derived.phi_at(derived.q_of(u_derived))[:, : derived.N]
+    M, *_ = np.linalg.lstsq(phi_h, phi_d, rcond=None)
+    assert np.abs(phi_h @ M - phi_d).max() < 1e-9
+    assert np.linalg.cond(M) < 1e3
+
+
+def classify_at(model, values: dict[str, float], half: float = 0.02):
+    """The classification of a small box of coordinates around a configuration."""
+    u = np.array([values[v.name] for v in model.mechanism.variables])
+    q = model.q_of(u)
+    lo = np.maximum(q - half, model.q_lo)
+    hi = np.minimum(q + half, model.q_hi)
+    return Classifier(model, 0.2).classify(lo, hi)
+
+
+def fivebar_leg_stretched() -> dict:
+    """Leg 1 of the five-bar stretched (proximal and distal links aligned) at angle 1.2."""
+    P = 3.5 * np.array([np.cos(1.2), np.sin(1.2)])
+    B2 = circles(np.array([2.0, 0]), 1.5, P, 2, 1)
+    return {"tA1": 1.2, "th_dist1": 1.2, "tA2": angle(B2 - np.array([2.0, 0])),
+            "th_dist2": angle(P - B2), "x": P[0], "y": P[1]}
+
+
+def fivebar_distal_aligned() -> dict:
+    """The two distal links of the five-bar on one line: B1 = (-1, h), P = (1, h), B2 = (3, h)."""
+    h = np.sqrt(1.5**2 - 1)
+    return {"tA1": angle(np.array([-1, h])), "tA2": angle(np.array([1, h])), "th_dist1": 0.0,
+            "th_dist2": pi, "x": 1.0, "y": h}
+
+
+@pytest.mark.parametrize(("name", "values", "expected"), [
+    ("fivebar", fivebar_leg_stretched(), ("RI", "IO")),
+    ("fivebar", fivebar_distal_aligned(), ("RO", "II")),
+    ("slider_crank", {"t": 0.0, "s": 3.5, "th_rod": 0.0}, ("RI", "IO")),
+    ("slider_crank", {"t": pi, "s": 1.5, "th_rod": 0.0}, ("RI", "IO")),
+])
+def test_known_singular_configurations_are_classified(name, values, expected):
+    model = model_of(name)
+    assert residual(model, values) < 1e-12
+    result = classify_at(model, values)
+    assert expected in {tuple(c) for c in result.confirmed}
+
+
+def test_a_section_fixes_an_output_and_numbers_may_say_pi_or_degrees():
+    doc = linkage("3rpr")
+    doc["output"]["values"] = {"phi": "pi/12"}
+    doc["joints"][0]["range"] = [-90, 180]
+    doc["joints"][0]["unit"] = "deg"
+    mech = load_mechanism(doc)
+    by_name = {v.name: v for v in mech.variables}
+    assert by_name["phi"].value == pytest.approx(pi / 12)
+    assert by_name["a1"].range == pytest.approx((-pi / 2, pi))
+    assert by_name["a1"].role == "passive"
+    values = rpr3(0.6, 0.5, pi / 12)
+    values["a1"] = values.pop("th_cyl1")  # a joint with a range has its own variable
+    assert residual(compile_mechanism(mech), values) < 1e-9
+
+
+def error(doc: dict) -> MechanismError:
+    """The MechanismError of loading a document."""
+    with pytest.raises(MechanismError) as raised:
+        load_mechanism(doc)
+    return raised.value
+
+
+def edited(name: str, edit) -> dict:
+    """An example linkage changed by ``edit(doc)``."""
+    doc = copy.deepcopy(linkage(name))
+    edit(doc)
+    return doc
+
+
+@pytest.mark.parametrize(("name", "edit", "field", "words"), [
+    ("fourbar", lambda d: d["joints"][1].update(bodies=["crank", "copuler"]),
+     "joints[1].bodies[1]", "unknown body 'copuler'"),
+    ("fourbar", lambda d: d["bodies"].append({"name": "loose"}), "bodies[4]",
+     "not connected to the ground"),
+    ("slider_crank", lambda d: d["joints"][3].update(axis=[0, 0]), "joints[3].axis",
+     "zero length"),
+    ("fourbar", lambda d: d["bodies"][2]["points"].update(C=[12, 0]), "joints",
+     "no configuration found"),
+    ("fourbar", lambda d: d["joints"][1].update(actuated=True), "joints",
+     "Grübler–Kutzbach mobility 3*(4 - 1) - 2*4 = 1, but 2 joint(s) are actuated (A, B)"),
+    ("fivebar", lambda d: d["output"].update(coordinates=["x"]), "output",
+     "1 output coordinate(s) for 2 actuated joint(s)"),
+    ("fourbar", lambda d: d["joints"][2].update(at=["C", "Q"]), "joints[2].at[1]",
+     "body 'rocker' has no point 'Q'"),
+    ("fourbar", lambda d: d.pop("output"), "output", "Field required"),
+    ("fourbar", lambda d: [j.update(range=[-3, 3]) for j in d["joints"][1:3]], "joints[3]",
+     "every revolute joint of the loop"),
+    ("fourbar", lambda d: d.update(format="linkages"), "format", "unknown format"),
+    ("slider_crank", lambda d: d["joints"][3].pop("range"), "joints[3].range",
+     "needs a range"),
+    ("fourbar", lambda d: d["joints"][0].update(range=[0, 200], unit="deg"), "joints[0].range",
+     "inside [-pi, pi]"),
+])
+def test_user_errors_name_the_field(name, edit, field, words):
+    err = error(edited(name, edit))
+    assert err.field == field and words in err.message
+
+
+def test_a_dependent_loop_is_a_mobility_mismatch():
+    """A double parallelogram (Grübler 0, but it moves) and an actuated pendulum: the counts
+    agree (mobility 1, one actuator), the Jacobian's rank does not."""
+    doc = {
+        "format": "linkage",
+        "bodies": [
+            {"name": "ground", "points": {"A": [0, 0], "E": [1, 0], "D": [2, 0], "H": [5, 0]}},
+            {"name": "crank1", "points": {"B": [0, 1]}},
+            {"name": "crank2", "points": {"F": [0, 1]}},
+            {"name": "crank3", "points": {"C": [0, 1]}},
+            {"name": "coupler", "points": {"F": [1, 0], "C": [2, 0]}},
+            {"name": "pendulum"},
+        ],
+        "joints": [
+            {"name": "A", "type": "R", "bodies": ["ground", "crank1"], "at": ["A", [0, 0]]},
+            {"name": "B", "type": "R", "bodies": ["crank1", "coupler"], "at": ["B", [0, 0]]},
+            {"name": "E", "type": "R", "bodies": ["ground", "crank2"], "at": ["E", [0, 0]]},
+            {"name": "F", "type": "R", "bodies": ["crank2", "coupler"], "at": ["F", "F"]},
+            {"name": "D", "type": "R", "bodies": ["ground", "crank3"], "at": ["D", [0, 0]]},
+            {"name": "C", "type": "R", "bodies": ["crank3", "coupler"], "at": ["C", "C"]},
+            {"name": "H", "type": "R", "bodies": ["ground", "pendulum"], "at": ["H", [0, 0]],
+             "actuated": True},
+        ],
+        "output": {"joints": ["A"]},
+    }
+    err = error(doc)
+    assert err.field == "joints"
+    assert "rank 3 < 4" in err.message and "2 degrees of freedom" in err.message
+    assert "F" in err.message and "C" in err.message
