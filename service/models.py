@@ -21,6 +21,28 @@ FOURBAR = {
     ],
 }
 
+FIVEBAR_LINKAGE = {
+    "format": "linkage",
+    "name": "fivebar",
+    "bodies": [
+        {"name": "ground", "points": {"A1": [0, 0], "A2": [2, 0]}},
+        {"name": "prox1", "points": {"B1": [1.5, 0]}},
+        {"name": "dist1", "points": {"P": [2, 0]}},
+        {"name": "prox2", "points": {"B2": [1.5, 0]}},
+        {"name": "dist2", "points": {"P": [2, 0]}},
+    ],
+    "joints": [
+        {"name": "tA1", "type": "R", "bodies": ["ground", "prox1"], "at": ["A1", [0, 0]],
+         "actuated": True},
+        {"name": "tB1", "type": "R", "bodies": ["prox1", "dist1"], "at": ["B1", [0, 0]]},
+        {"name": "tA2", "type": "R", "bodies": ["ground", "prox2"], "at": ["A2", [0, 0]],
+         "actuated": True},
+        {"name": "tB2", "type": "R", "bodies": ["prox2", "dist2"], "at": ["B2", [0, 0]]},
+        {"name": "tP", "type": "R", "bodies": ["dist1", "dist2"], "at": ["P", "P"]},
+    ],
+    "output": {"body": "dist1", "point": "P"},
+}
+
 
 class JobOptions(BaseModel):
     """How to solve: the box size and optional limits that end a job early as ``truncated``."""
@@ -36,14 +58,20 @@ class JobOptions(BaseModel):
 
 
 class JobRequest(BaseModel):
-    """A mechanism (the same JSON as a mechanism file) and the options of the run."""
+    """A mechanism (the same JSON as a mechanism file, in the equation or the linkage format)
+    and the options of the run."""
 
     model_config = ConfigDict(
         extra="forbid",
-        json_schema_extra={"examples": [{"mechanism": FOURBAR, "options": {"sigma": 0.1}}]},
+        json_schema_extra={"examples": [
+            {"mechanism": FOURBAR, "options": {"sigma": 0.1}},
+            {"mechanism": FIVEBAR_LINKAGE, "options": {"sigma": 0.2}},
+        ]},
     )
 
-    mechanism: dict[str, Any] = Field(description="The mechanism, as in a mechanism file.")
+    mechanism: dict[str, Any] = Field(
+        description="The mechanism, as in a mechanism file: equations (the default) or "
+                    "\"format\": \"linkage\" (bodies, joints, actuators, output).")
     options: JobOptions = Field(default_factory=JobOptions)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from solver.classify import Classifier
+from solver.cli import main
 from solver.model import MechanismError, compile_mechanism, load_mechanism
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
@@ -320,3 +321,24 @@ def test_a_dependent_loop_is_a_mobility_mismatch():
     assert err.field == "joints"
     assert "rank 3 < 4" in err.message and "2 degrees of freedom" in err.message
     assert "F" in err.message and "C" in err.message
+
+
+def test_build_writes_the_derived_equations(tmp_path, capsys):
+    out = tmp_path / "mechanism.json"
+    assert main(["build", str(LINKAGES / "slider_crank.json"), "-o", str(out)]) == 0
+    written = json.loads(out.read_text())
+    assert "format" not in written
+    assert {v["name"]: v["role"] for v in written["variables"]} == {
+        "t": "input", "s": "output", "th_rod": "passive"}
+    model = compile_mechanism(load_mechanism(out))
+    assert residual(model, slider_crank(0.7)) < 1e-12
+    assert "wrote" in capsys.readouterr().err
+
+
+def test_build_reports_a_bad_linkage_as_a_user_error(tmp_path, capsys):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(edited("slider_crank", lambda d: d["joints"][3].update(
+        axis=[0, 0]))))
+    assert main(["build", str(path), "-o", str(tmp_path / "m.json")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "singmap: error: joints[3].axis: the axis has zero length")
