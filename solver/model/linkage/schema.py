@@ -11,7 +11,11 @@ from solver.model.expr import ExprError, Symbols, parse_expression
 from solver.model.mechanism import ANGLE_TOLERANCE, MechanismError
 
 GROUND = "ground"
-COORDINATES = ("x", "y", "phi")
+PLANE_COORDINATES = ("x", "y", "phi")
+SPACE_COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
+ANGLE_COORDINATES = ("phi", "roll", "pitch", "yaw")
+Coordinate = Literal["x", "y", "z", "phi", "roll", "pitch", "yaw"]
+DIMENSION = {"plane": 2, "3d": 3, "sphere": 3}
 NAME = r"^[A-Za-z_][A-Za-z0-9_]*$"
 
 
@@ -33,8 +37,8 @@ def _number(value: object) -> float:
 
 
 Number = Annotated[float, BeforeValidator(_number)]
-Vector = tuple[Number, Number]
-Name = Annotated[str, Field(pattern=NAME, max_length=28)]
+Vector = tuple[Number, Number] | tuple[Number, Number, Number]
+Name = Annotated[str, Field(pattern=NAME, max_length=26)]
 PointRef = Name | Vector
 
 
@@ -48,19 +52,22 @@ class Body(BaseModel):
 
 
 class Joint(BaseModel):
-    """A joint between two bodies: revolute ``R`` or prismatic ``P``.
+    """A joint between two bodies: revolute ``R``, prismatic ``P`` or spherical ``S`` (3d).
 
     ``at`` gives the joint's point on each body (a point name or coordinates in that body's
-    frame). A ``P`` joint slides along ``axis`` (in the first body's frame) and keeps the two
-    frames parallel; its variable is the distance along the unit axis.
+    frame; by default the origins). A ``P`` joint slides along ``axis`` (in the first body's
+    frame) and keeps the two frames parallel; its variable is the distance along the unit
+    axis. An ``R`` joint turns the second body's frame by its angle about ``axis`` (3d and
+    sphere; the plane's normal in
+    the plane): at angle 0 the two frames are parallel.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: Name
-    type: Literal["R", "P"]
+    type: Literal["R", "P", "S"]
     bodies: tuple[Name, Name]
-    at: tuple[PointRef, PointRef] = ((0.0, 0.0), (0.0, 0.0))
+    at: tuple[PointRef, PointRef] | None = None
     axis: Vector | None = None
     actuated: bool = False
     range: tuple[Number, Number] | None = None
@@ -70,18 +77,21 @@ class Joint(BaseModel):
     @model_validator(mode="after")
     def _check(self) -> Joint:
         """Axis only on P (and non-zero), degrees only on R, angles inside [-pi, pi]."""
+        if self.axis is not None and math.hypot(*self.axis) < 1e-12:
+            raise MechanismError("axis", "the axis has zero length")
         if self.type == "P":
             if self.axis is None:
                 raise MechanismError("axis", "a prismatic joint needs an axis")
-            if math.hypot(*self.axis) < 1e-12:
-                raise MechanismError("axis", "the axis has zero length")
             if self.unit == "deg":
                 raise MechanismError("unit", "a prismatic joint's variable is a length")
             if self.range is None and self.value is None:
                 raise MechanismError("range", "a prismatic joint needs a range (its lengths) "
                                               "or a value")
-        elif self.axis is not None:
-            raise MechanismError("axis", "only a prismatic joint has an axis")
+        if self.type == "S" and (self.axis or self.range or self.value is not None
+                                 or self.actuated):
+            raise MechanismError("type", "a spherical joint has no axis, range, value or "
+                                         "actuator (its orientation is the child's roll, "
+                                         "pitch, yaw)")
         if self.range is not None and self.value is not None:
             raise MechanismError("value", "give either a range or a value, not both")
         _check_range("range", self.range)
@@ -99,23 +109,24 @@ class Output(BaseModel):
     """What the mechanism outputs: coordinates of a body's pose (or of a point on it), or
     the variables of named joints.
 
-    ``coordinates`` defaults to ``x, y`` for a point and ``x, y, phi`` for a body's frame;
-    ``ranges`` and ``values`` (a section) may be given per coordinate, ``unit`` is phi's.
+    In the plane ``coordinates`` defaults to ``x, y`` for a point and ``x, y, phi`` for a
+    body's frame; in 3d they are chosen among ``x, y, z, roll, pitch, yaw``. ``ranges`` and
+    ``values`` (a section) may be given per coordinate, ``unit`` is that of the angles.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     body: Name | None = None
     point: PointRef | None = None
-    coordinates: list[Literal["x", "y", "phi"]] | None = None
+    coordinates: list[Coordinate] | None = None
     joints: list[Name] = Field(default_factory=list, max_length=16)
-    ranges: dict[Literal["x", "y", "phi"], tuple[Number, Number]] = Field(default_factory=dict)
-    values: dict[Literal["x", "y", "phi"], Number] = Field(default_factory=dict)
+    ranges: dict[Coordinate, tuple[Number, Number]] = Field(default_factory=dict)
+    values: dict[Coordinate, Number] = Field(default_factory=dict)
     unit: Literal["rad", "deg"] = "rad"
 
     @model_validator(mode="after")
     def _check(self) -> Output:
-        """Either a body or joints; coordinates unique; phi in [-pi, pi]."""
+        """Either a body or joints; coordinates unique; angles in [-pi, pi]."""
         if (self.body is None) == (not self.joints):
             raise MechanismError("body", "name either a body (its pose or a point on it) or "
                                          "output joints")
@@ -133,9 +144,10 @@ class Output(BaseModel):
                 raise MechanismError(f"values.{name}", "give either a range or a value")
         for name, bounds in self.ranges.items():
             _check_range(f"ranges.{name}", bounds)
-        _check_angles("ranges.phi", self.ranges.get("phi", ()), self.unit)
-        _check_angles("values.phi", () if "phi" not in self.values else (self.values["phi"],),
-                      self.unit)
+        for name in ANGLE_COORDINATES:
+            _check_angles(f"ranges.{name}", self.ranges.get(name, ()), self.unit)
+            _check_angles(f"values.{name}", () if name not in self.values
+                          else (self.values[name],), self.unit)
         return self
 
     def chosen(self) -> tuple[str, ...]:
@@ -144,22 +156,23 @@ class Output(BaseModel):
             return ()
         if self.coordinates is not None:
             return tuple(self.coordinates)
-        return ("x", "y") if self.point is not None else COORDINATES
+        return ("x", "y") if self.point is not None else PLANE_COORDINATES
 
     def radians(self, value: float) -> float:
-        """An angle of phi in radians."""
+        """An output angle in radians."""
         return math.radians(value) if self.unit == "deg" else value
 
 
 class Linkage(BaseModel):
-    """A planar linkage: bodies (one named ``ground``), joints, actuators and the output."""
+    """A linkage: bodies (one named ``ground``), joints, actuators and the output, in the
+    plane, in space (``3d``) or on a sphere (bodies turning about the origin)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     format: Literal["linkage"]
     name: str = Field(default="linkage", max_length=200)
     description: str = Field(default="", max_length=5000)
-    space: Literal["plane"] = "plane"
+    space: Literal["plane", "3d", "sphere"] = "plane"
     bodies: list[Body] = Field(min_length=2, max_length=32)
     joints: list[Joint] = Field(min_length=1, max_length=48)
     output: Output
@@ -171,13 +184,14 @@ class Linkage(BaseModel):
         if GROUND not in bodies:
             raise MechanismError("bodies", f"one body must be named '{GROUND}' (the fixed one)")
         joints = _unique("joints", [j.name for j in self.joints])
+        self._check_space()
         for i, joint in enumerate(self.joints):
             for k, body in enumerate(joint.bodies):
                 if body not in bodies:
                     raise MechanismError(f"joints[{i}].bodies[{k}]", f"unknown body '{body}'")
             if joint.bodies[0] == joint.bodies[1]:
                 raise MechanismError(f"joints[{i}].bodies", "a joint needs two different bodies")
-            for k, ref in enumerate(joint.at):
+            for k, ref in enumerate(joint.at or (None, None)):
                 self.point(joint.bodies[k], ref, f"joints[{i}].at[{k}]")
         out = self.output
         if out.body is not None:
@@ -195,8 +209,45 @@ class Linkage(BaseModel):
                                      "(an input); an output is a different joint")
         return self
 
-    def point(self, body: str, ref: str | tuple[float, float], field: str) -> tuple[float, float]:
-        """Coordinates (in ``body``'s frame) of a point reference; MechanismError if unknown."""
+    def _check_space(self) -> None:
+        """Vectors of the space's dimension; joint types and outputs the space allows."""
+        dim = DIMENSION[self.space]
+        for i, body in enumerate(self.bodies):
+            for name, v in body.points.items():
+                _check_dimension(f"bodies[{i}].points.{name}", v, dim)
+        for i, joint in enumerate(self.joints):
+            for k, ref in enumerate(joint.at or ()):
+                if isinstance(ref, tuple):
+                    _check_dimension(f"joints[{i}].at[{k}]", ref, dim)
+            if joint.axis is not None:
+                _check_dimension(f"joints[{i}].axis", joint.axis, dim)
+            allowed = {"plane": "RP", "3d": "RPS", "sphere": "R"}[self.space]
+            if joint.type not in allowed:
+                raise MechanismError(f"joints[{i}].type", f"a {self.space} linkage has joints "
+                                     f"{', '.join(allowed)}")
+            if joint.type == "R" and (joint.axis is None) != (self.space == "plane"):
+                raise MechanismError(f"joints[{i}].axis", "a revolute joint has an axis in 3d "
+                                     "and on a sphere, none in the plane (it is the normal)")
+        out = self.output
+        if isinstance(out.point, tuple):
+            _check_dimension("output.point", out.point, dim)
+        names = PLANE_COORDINATES if self.space == "plane" else SPACE_COORDINATES
+        if self.space == "sphere" and out.body is not None:
+            raise MechanismError("output.body", "on a sphere the output is a list of joints")
+        if out.body is not None and self.space == "3d" and out.coordinates is None:
+            raise MechanismError("output.coordinates", f"choose the output coordinates among "
+                                 f"{', '.join(names)}")
+        for k, name in enumerate(out.chosen()):
+            if name not in names:
+                raise MechanismError(f"output.coordinates[{k}]", f"'{name}' is not a "
+                                     f"{self.space} coordinate ({', '.join(names)})")
+
+    def point(self, body: str, ref: str | tuple[float, ...] | None,
+              field: str) -> tuple[float, ...]:
+        """Coordinates (in ``body``'s frame) of a point reference (None: the frame's origin);
+        MechanismError if unknown."""
+        if ref is None:
+            return (0.0,) * DIMENSION[self.space]
         if not isinstance(ref, str):
             return ref
         points = next(b.points for b in self.bodies if b.name == body)
@@ -215,6 +266,12 @@ def _unique(field: str, names: list[str]) -> dict[str, int]:
                                                        f"(also {field}[{seen[name]}])")
         seen[name] = i
     return seen
+
+
+def _check_dimension(field: str, vector: tuple[float, ...], dim: int) -> None:
+    """A vector of ``dim`` coordinates."""
+    if len(vector) != dim:
+        raise MechanismError(field, f"give {dim} coordinates, got {len(vector)}")
 
 
 def _check_range(field: str, bounds: tuple[float, float] | None) -> None:

@@ -1,0 +1,71 @@
+"""What every derivation (plane, 3d, sphere) shares: the variables and equations it makes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from solver.model.linkage.schema import Linkage
+from solver.model.mechanism import MechanismError
+
+
+class Derivation:
+    """Variables (equation-format dicts), equations, and what each equation closes."""
+
+    def __init__(self, link: Linkage) -> None:
+        """An empty derivation of ``link``."""
+        self.link = link
+        self.variables: list[dict[str, Any]] = []
+        self.equations: list[str] = []
+        self.sources: list[str] = []
+        self.closing: list[str] = []
+
+    def _variable(self, name: str, kind: str, role: str, bounds: tuple | None,
+                  value: float | None) -> None:
+        """Append a variable of the equation format."""
+        var: dict[str, Any] = {"name": name, "kind": kind, "role": role}
+        if value is not None:
+            var["value"] = value
+        elif bounds is not None:
+            var["range"] = list(bounds)
+        self.variables.append(var)
+
+    def _equation(self, text: str, source: str) -> None:
+        """Append an equation and the joint (or output) it comes from."""
+        self.equations.append(text)
+        self.sources.append(source)
+
+    def _role(self, i: int) -> str:
+        """The role of joint ``i``'s variable."""
+        joint = self.link.joints[i]
+        return "input" if joint.actuated else (
+            "output" if joint.name in self.link.output.joints else "passive")
+
+    def _check_counts(self, mobility: int, formula: str) -> None:
+        """Grübler–Kutzbach mobility = actuated joints = outputs."""
+        link = self.link
+        actuated = [j.name for j in link.joints if j.actuated]
+        if mobility != len(actuated):
+            raise MechanismError("joints", f"Grübler–Kutzbach mobility {formula} = {mobility}, "
+                                 f"but {len(actuated)} joint(s) are actuated "
+                                 f"({', '.join(actuated) or 'none'})")
+        outputs = len(link.output.chosen()) + len(link.output.joints)
+        if outputs != mobility:
+            raise MechanismError("output", f"{outputs} output coordinate(s) for {mobility} "
+                                 f"actuated joint(s) ({', '.join(actuated)}): give as many")
+
+    def _check_names(self) -> None:
+        """The derived variable names are unique (a joint may not be called x or th_<body>)."""
+        joints = {j.name: i for i, j in enumerate(self.link.joints)}
+        seen: set[str] = set()
+        for var in self.variables:
+            name = var["name"]
+            if name in seen:
+                raise MechanismError(f"joints[{joints.get(name, 0)}].name", f"'{name}' is "
+                                     "also the name of a derived variable; rename the joint")
+            seen.add(name)
+
+    def description(self) -> str:
+        """The user's description and how the equations were derived."""
+        note = (f"Derived by singmap from a linkage: loops closed at "
+                f"{', '.join(self.closing) or 'none'}.")
+        return f"{self.link.description} {note}".strip()
