@@ -11,6 +11,8 @@ from solver.model.mechanism import MechanismError
 STARTS = 64
 ROUNDS = 3
 ITERATIONS = 60
+CHECK_EVERY = 10
+ENOUGH = 8
 RESIDUAL = 1e-10
 BOUND_TOLERANCE = 1e-9
 RANK_TOLERANCE = 1e-8
@@ -36,22 +38,33 @@ def assemble(model: Model) -> np.ndarray:
     angle = np.array([v.kind == "angle" for v in variables])
     order = [model.columns.index(v.name) for v in variables]
     rng = np.random.default_rng(SEED)
+    found = np.empty((0, len(variables)))
     for _ in range(ROUNDS):
         u = rng.uniform(lo, hi, (STARTS, len(variables)))
-        for _ in range(ITERATIONS):
+        for it in range(1, ITERATIONS + 1):
             q = model.q_of(u)
             r = model.phi_at(q)[:, : model.N]
             J = model.L_at(q)[:, :, order][:, :, free]
-            step = np.einsum("kij,kj->ki", np.linalg.pinv(J), r)
-            u[:, free] -= step
+            u[:, free] -= np.einsum("kij,kj->ki", np.linalg.pinv(J), r)
             u = np.clip(np.nan_to_num(u), lo - (hi - lo), hi + (hi - lo))
-        u[:, angle] = (u[:, angle] + np.pi) % (2 * np.pi) - np.pi
-        residual = np.abs(model.phi_at(model.q_of(u))[:, : model.N]).max(axis=1)
-        inside = np.all((u >= lo - BOUND_TOLERANCE) & (u <= hi + BOUND_TOLERANCE), axis=1)
-        good = np.flatnonzero((residual < RESIDUAL) & inside)
-        if good.size:
-            return u[good]
-    return u[:0]
+            if it % CHECK_EVERY == 0:
+                found = _assembled(model, u, angle, lo, hi)
+                if len(found) >= ENOUGH:
+                    return found
+        if len(found):
+            return found
+    return found
+
+
+def _assembled(model: Model, u: np.ndarray, angle: np.ndarray, lo: np.ndarray,
+               hi: np.ndarray) -> np.ndarray:
+    """The rows of ``u`` (angles wrapped to [-pi, pi)) that close the loops inside the
+    ranges."""
+    u = u.copy()
+    u[:, angle] = (u[:, angle] + np.pi) % (2 * np.pi) - np.pi
+    residual = np.abs(model.phi_at(model.q_of(u))[:, : model.N]).max(axis=1)
+    inside = np.all((u >= lo - BOUND_TOLERANCE) & (u <= hi + BOUND_TOLERANCE), axis=1)
+    return u[(residual < RESIDUAL) & inside]
 
 
 def check_mobility(model: Model, equation_joints: list[str]) -> np.ndarray:

@@ -67,7 +67,7 @@ class Joint(BaseModel):
     name: Name
     type: Literal["R", "P", "S"]
     bodies: tuple[Name, Name]
-    at: tuple[PointRef, PointRef] | None = None
+    at: tuple[PointRef | None, PointRef | None] | None = None
     axis: Vector | None = None
     actuated: bool = False
     range: tuple[Number, Number] | None = None

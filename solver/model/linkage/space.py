@@ -54,14 +54,25 @@ class SpatialDerivation(Derivation):
         self._check_names()
 
     def _binary_links(self) -> list[tuple[str, int, int]]:
-        """Bodies cut as links: ``(body, joint, joint)`` for each body with exactly two
-        joints, both S (3d) or both R (sphere), that is neither the ground nor the output."""
+        """Bodies cut as links: ``(body, joint, joint)`` for bodies with exactly two joints,
+        both S (3d) or both R (sphere), neither of them with a variable of its own (actuated,
+        an output, a range or a value), the body neither the ground nor the output; taken in
+        order while the other bodies stay connected to the ground."""
         kind = "R" if self.sphere else "S"
-        found = []
+        joints, out = self.link.joints, self.link.output
+        found: list[tuple[str, int, int]] = []
         for body in self.link.bodies:
-            at = [i for i, j in enumerate(self.link.joints) if body.name in j.bodies]
-            if (body.name not in (GROUND, self.link.output.body) and len(at) == 2
-                    and all(self.link.joints[i].type == kind for i in at)):
+            at = [i for i, j in enumerate(joints) if body.name in j.bodies]
+            if (body.name in (GROUND, out.body) or len(at) != 2
+                    or any(joints[i].type != kind or joints[i].actuated
+                           or joints[i].name in out.joints or joints[i].range is not None
+                           or joints[i].value is not None for i in at)):
+                continue
+            cut = {i for _, *pair in found for i in pair} | set(at)
+            edges = [Edge(i, *j.bodies) for i, j in enumerate(joints) if i not in cut]
+            reached = spanning_tree(GROUND, edges).reached
+            kept = {b.name for b in self.link.bodies} - {b for b, *_ in found} - {body.name}
+            if kept <= reached:
                 found.append((body.name, at[0], at[1]))
         return found
 
