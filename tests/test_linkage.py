@@ -293,34 +293,24 @@ def test_user_errors_name_the_field(name, edit, field, words):
 
 
 def test_a_dependent_loop_is_a_mobility_mismatch():
-    """A double parallelogram (Grübler 0, but it moves) and an actuated pendulum: the counts
-    agree (mobility 1, one actuator), the Jacobian's rank does not."""
-    doc = {
-        "format": "linkage",
-        "bodies": [
-            {"name": "ground", "points": {"A": [0, 0], "E": [1, 0], "D": [2, 0], "H": [5, 0]}},
-            {"name": "crank1", "points": {"B": [0, 1]}},
-            {"name": "crank2", "points": {"F": [0, 1]}},
-            {"name": "crank3", "points": {"C": [0, 1]}},
-            {"name": "coupler", "points": {"F": [1, 0], "C": [2, 0]}},
-            {"name": "pendulum"},
-        ],
-        "joints": [
-            {"name": "A", "type": "R", "bodies": ["ground", "crank1"], "at": ["A", [0, 0]]},
-            {"name": "B", "type": "R", "bodies": ["crank1", "coupler"], "at": ["B", [0, 0]]},
-            {"name": "E", "type": "R", "bodies": ["ground", "crank2"], "at": ["E", [0, 0]]},
-            {"name": "F", "type": "R", "bodies": ["crank2", "coupler"], "at": ["F", "F"]},
-            {"name": "D", "type": "R", "bodies": ["ground", "crank3"], "at": ["D", [0, 0]]},
-            {"name": "C", "type": "R", "bodies": ["crank3", "coupler"], "at": ["C", "C"]},
-            {"name": "H", "type": "R", "bodies": ["ground", "pendulum"], "at": ["H", [0, 0]],
-             "actuated": True},
-        ],
-        "output": {"joints": ["A"]},
-    }
+    """The four-bar with a second coupler beside the first (Grübler 0, but it moves) and an
+    actuated pendulum: the counts agree (mobility 1, one actuator), the Jacobian's rank does
+    not, at every configuration."""
+    doc = linkage("fourbar")
+    doc["bodies"][0]["points"]["H"] = [6, 0]
+    doc["bodies"] += [{"name": "twin", "points": {"C": [4, 0]}}, {"name": "pendulum"}]
+    doc["joints"][0]["actuated"] = False
+    doc["joints"] += [
+        {"name": "B2", "type": "R", "bodies": ["crank", "twin"], "at": ["B", [0, 0]]},
+        {"name": "C2", "type": "R", "bodies": ["twin", "rocker"], "at": ["C", "C"]},
+        {"name": "H", "type": "R", "bodies": ["ground", "pendulum"], "at": ["H", [0, 0]],
+         "actuated": True},
+    ]
+    doc["output"] = {"joints": ["A"]}
     err = error(doc)
     assert err.field == "joints"
     assert "rank 3 < 4" in err.message and "2 degrees of freedom" in err.message
-    assert "F" in err.message and "C" in err.message
+    assert "C2" in err.message
 
 
 def test_build_writes_the_derived_equations(tmp_path, capsys):
