@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.optimize import root
+from scipy.spatial.transform import Rotation
 
 from solver.classify import Classifier
 from solver.cli import main
@@ -146,6 +148,70 @@ def configurations(fk, count: int, *ranges) -> list[dict]:
     return found
 
 
+def rssr(t: float, side: int) -> dict | None:
+    """Crank angle t: the RSSR; |B - C| = 3.5 with B = (cos t, sin t, 0) and the rocker's
+    C = (2, 3 - 2 sin psi, 2 cos psi) gives sin psi in closed form."""
+    v = ((2 - np.cos(t)) ** 2 + (3 - np.sin(t)) ** 2 + 4 - 3.5**2) / (4 * (3 - np.sin(t)))
+    if abs(v) > 1:
+        return None
+    psi = np.arcsin(v) if side > 0 else np.sign(v) * pi - np.arcsin(v)
+    return {"t": t, "psi": float((psi + pi) % (2 * pi) - pi)}
+
+
+SPHERICAL = {"a": np.array([0.0, 0, 1]), "b": np.array([np.sin(pi / 9), 0, np.cos(pi / 9)]),
+             "c": np.array([0.673648, 0.729444, 0.118782]),
+             "d": np.array([np.sin(pi / 3), 0, np.cos(pi / 3)])}
+
+
+def turned(axis: np.ndarray, t: float, v: np.ndarray) -> np.ndarray:
+    """``v`` turned by t about the unit axis (scipy's rotation vectors)."""
+    return Rotation.from_rotvec(t * axis / np.linalg.norm(axis)).apply(v)
+
+
+def rocker_angles(target: np.ndarray, cosine: float) -> list[float]:
+    """The rocker angles psi at which ``target . (c turned by psi about d) = cosine``."""
+    d, c = SPHERICAL["d"] / np.linalg.norm(SPHERICAL["d"]), SPHERICAL["c"]
+    c = c / np.linalg.norm(c)
+    along = d * (d @ c)
+    p, q, k = target @ (c - along), target @ np.cross(d, c), cosine - target @ along
+    if abs(k) > np.hypot(p, q):
+        return []
+    base, spread = np.arctan2(q, p), np.arccos(k / np.hypot(p, q))
+    return [float((base + s * spread + pi) % (2 * pi) - pi) for s in (-1, 1)]
+
+
+def spherical_fourbar(theta: float, side: int) -> dict | None:
+    """Crank angle theta: the spherical four-bar, the coupler keeping angle(b, c)."""
+    b = SPHERICAL["b"] / np.linalg.norm(SPHERICAL["b"])
+    c = SPHERICAL["c"] / np.linalg.norm(SPHERICAL["c"])
+    psis = rocker_angles(turned(SPHERICAL["a"], theta, b), b @ c)
+    return {"A": theta, "D": psis[int(side > 0)]} if psis else None
+
+
+def rps3(roll: float, pitch: float) -> dict | None:
+    """Platform roll and pitch at z = 1.2: the 3-RPS's x, y, yaw from its three leg planes
+    (scipy's root finder), then the leg lengths and angles."""
+    f = np.radians([90, 210, 330])
+    base = np.stack([np.cos(f), np.sin(f), 0 * f], axis=1)
+    axes = np.stack([-np.sin(f), np.cos(f), 0 * f], axis=1)
+    plat = 0.5 * base
+
+    def legs(x, y, yaw):
+        """The leg vectors from the base joints to the platform's spherical joints."""
+        turn = Rotation.from_euler("xyz", [roll, pitch, yaw])
+        return np.array([x, y, 1.2]) + turn.apply(plat) - base
+
+    solution = root(lambda p: np.einsum("ij,ij->i", legs(*p), axes), [0.0, 0.0, 0.0])
+    if not solution.success:
+        return None
+    x, y, yaw = solution.x
+    values = {"roll": roll, "pitch": pitch, "yaw": yaw, "z": 1.2}
+    for i, v in enumerate(legs(x, y, yaw)):
+        values[f"r{i + 1}"] = np.linalg.norm(v)
+        values[f"a{i + 1}"] = float(np.arctan2(np.cross([0, 0, 1], v) @ axes[i], v[2]))
+    return values
+
+
 SIDES = (-1, 1)
 CASES = {
     "fourbar": (fourbar, [(-pi, pi), SIDES], {"A"}, {"D"}),
@@ -155,6 +221,10 @@ CASES = {
     "slider_crank": (slider_crank, [(-pi, pi)], {"t"}, {"s"}),
     "stephenson6": (stephenson, [(-pi, pi), SIDES, SIDES], {"A"}, {"F"}),
     "planar_2dof": (planar_2dof, [(-pi, pi), (-pi, pi), SIDES, SIDES], {"A", "E"}, {"x", "y"}),
+    "rssr": (rssr, [(-pi, pi), SIDES], {"t"}, {"psi"}),
+    "spherical_fourbar": (spherical_fourbar, [(-pi, pi), SIDES], {"A"}, {"D"}),
+    "3rps_section": (rps3, [(-0.4, 0.4), (-0.4, 0.4)], {"r1", "r2", "r3"},
+                     {"z", "roll", "pitch"}),
 }
 
 
@@ -167,7 +237,7 @@ def test_derived_equations_vanish_on_independent_configurations(name):
         assert residual(model, values) < 1e-9
     # and they are not satisfied by a perturbed configuration
     values = dict(configurations(fk, 1, *ranges)[0])
-    name = next(iter(roles(model)["passive"]))
+    name = sorted(roles(model)["passive"] or roles(model)["output"])[0]
     values[name] += 0.1
     assert residual(model, values) > 1e-3
 
@@ -221,7 +291,32 @@ def fivebar_distal_aligned() -> dict:
             "th_dist2": pi, "x": 1.0, "y": h}
 
 
+def spherical_dead_point(stretched: bool) -> dict:
+    """A dead point of the spherical crank-rocker: crank and coupler on one great circle,
+    the rocker's axis at arc crank + coupler (stretched) or coupler - crank (folded) from a."""
+    arcs = {k: np.arccos(SPHERICAL[k] @ SPHERICAL[m] / np.linalg.norm(SPHERICAL[k])
+                         / np.linalg.norm(SPHERICAL[m])) for k, m in ("ab", "bc", "cd", "da")}
+    reach = arcs["a"] + arcs["b"] if stretched else arcs["b"] - arcs["a"]
+    psi = rocker_angles(SPHERICAL["a"], np.cos(reach))[0]
+    c = turned(SPHERICAL["d"], psi, SPHERICAL["c"])
+    theta = np.arctan2(c[1], c[0]) + (0 if stretched else pi)
+    return {"A": float((theta + pi) % (2 * pi) - pi), "D": psi}
+
+
+def test_the_spherical_four_bar_is_a_grashof_crank_rocker():
+    """Shortest + longest arc < the other two, the crank shortest: the crank turns fully and
+    the rocker has the two dead points classified below."""
+    arcs = [np.degrees(np.arccos(SPHERICAL[k] @ SPHERICAL[m] / np.linalg.norm(SPHERICAL[k])
+                                 / np.linalg.norm(SPHERICAL[m]))) for k, m in ("ab", "bc", "cd",
+                                                                                "da")]
+    assert arcs == pytest.approx([20, 70, 50, 60], abs=1e-4)
+    assert min(arcs) + max(arcs) < sum(arcs) - min(arcs) - max(arcs) and min(arcs) == arcs[0]
+    assert all(spherical_fourbar(t, 1) is not None for t in np.linspace(-pi, pi, 25))
+
+
 @pytest.mark.parametrize(("name", "values", "expected"), [
+    ("spherical_fourbar", spherical_dead_point(True), ("RI", "IO")),
+    ("spherical_fourbar", spherical_dead_point(False), ("RI", "IO")),
     ("fivebar", fivebar_leg_stretched(), ("RI", "IO")),
     ("fivebar", fivebar_distal_aligned(), ("RO", "II")),
     ("slider_crank", {"t": 0.0, "s": 3.5, "th_rod": 0.0}, ("RI", "IO")),
@@ -229,7 +324,7 @@ def fivebar_distal_aligned() -> dict:
 ])
 def test_known_singular_configurations_are_classified(name, values, expected):
     model = model_of(name)
-    assert residual(model, values) < 1e-12
+    assert residual(model, values) < 1e-6  # the spherical example's axis c has 6 digits
     result = classify_at(model, values)
     assert expected in {tuple(c) for c in result.confirmed}
 
@@ -290,6 +385,43 @@ def edited(name: str, edit) -> dict:
 def test_user_errors_name_the_field(name, edit, field, words):
     err = error(edited(name, edit))
     assert err.field == field and words in err.message
+
+
+@pytest.mark.parametrize(("name", "edit", "field", "words"), [
+    ("rssr", lambda d: d["joints"][1].update(actuated=True), "joints[1].type",
+     "a spherical joint has no axis, range, value or actuator"),
+    ("rssr", lambda d: d["bodies"][1]["points"].update(B=[1, 0]), "bodies[1].points.B",
+     "give 3 coordinates"),
+    ("rssr", lambda d: d["joints"][0].pop("axis"), "joints[0].axis",
+     "a revolute joint has an axis in 3d"),
+    ("spherical_fourbar", lambda d: d["joints"][3].update(type="P", range=[0, 1]),
+     "joints[3].type",
+     "a sphere linkage has joints R"),
+    ("3rps_section", lambda d: d["output"].update(coordinates=["z", "yaw"]), "output",
+     "2 output coordinate(s) for 3 actuated joint(s)"),
+    ("3rps_section", lambda d: d["joints"][0].update(actuated=True), "joints",
+     "Grübler–Kutzbach mobility 6*(8 - 1) - 39 = 3, but 4 joint(s) are actuated (a1, r1, r2"),
+    ("rssr", lambda d: d["bodies"][2]["points"].update(C=[20, 0, 0]), "joints",
+     "no configuration found"),
+])
+def test_spatial_user_errors_name_the_field(name, edit, field, words):
+    err = error(edited(name, edit))
+    assert err.field == field and words in err.message
+
+
+def test_a_spatial_loop_of_revolute_joints_is_refused():
+    """A 7R loop (mobility 1): no S joint or S-S link closes it, and the orientation
+    equations of a revolute closure are not derived."""
+    bodies = [{"name": "ground"}] + [{"name": f"l{k}"} for k in range(6)]
+    names = [b["name"] for b in bodies]
+    joints = [{"name": f"j{k}", "type": "R", "bodies": [names[k], names[(k + 1) % 7]],
+               "at": [[0, 0, 0], [k, 0, 0]], "axis": [1, k, 2]} for k in range(7)]
+    joints[0]["actuated"] = True
+    doc = {"format": "linkage", "space": "3d", "bodies": bodies, "joints": joints,
+           "output": {"joints": ["j3"]}}
+    err = error(doc)
+    assert err.field == "joints[6]" and "has no spherical joint or binary link" in err.message
+    assert "j0, j6" in err.message or "j6" in err.message
 
 
 def test_a_dependent_loop_is_a_mobility_mismatch():
