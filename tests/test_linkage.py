@@ -158,6 +158,34 @@ def rssr(t: float, side: int) -> dict | None:
     return {"t": t, "psi": float((psi + pi) % (2 * pi) - pi)}
 
 
+def rusr(t: float, side: int) -> dict | None:
+    """Crank angle t: the RUSR; the RSSR's rocker angle, then the universal joint's angles
+    from the coupler's direction w = (C - B) / 3.5 = Rz(t + B_1) Ry(B_2) (1, 0, 0)."""
+    values = rssr(t, side)
+    if values is None:
+        return None
+    psi = values["psi"]
+    B = np.array([np.cos(t), np.sin(t), 0.0])
+    C = np.array([2.0, 3 - 2 * np.sin(psi), 2 * np.cos(psi)])
+    w = (C - B) / 3.5
+    first = np.arctan2(w[1], w[0]) - t
+    return {**values, "B_1": float((first + pi) % (2 * pi) - pi), "B_2": -np.arcsin(w[2])}
+
+
+def rsrc(t: float, side: int, flip: int) -> dict | None:
+    """Crank angle t: the spatial slider-crank; the ball B at 3 from the slider's point
+    (s, 0.5, 2) gives s, then B - (s, 0.5, 2) = Rx(s_t) Rz(E) (-3, 0, 0) gives E and s_t."""
+    B = np.array([np.cos(t), np.sin(t), 0.0])
+    s = B[0] + side * np.sqrt(9 - (B[1] - 0.5) ** 2 - 4)
+    rel = B - np.array([s, 0.5, 2.0])
+    cos_e = -rel[0] / 3
+    sin_e = flip * np.sqrt(1 - cos_e**2)
+    alpha = np.arctan2(-rel[2] / (3 * sin_e), -rel[1] / (3 * sin_e))
+    if not -2 <= s <= 5:
+        return None
+    return {"t": t, "s_d": s, "E": float(np.arctan2(sin_e, cos_e)), "s_t": float(alpha)}
+
+
 SPHERICAL = {"a": np.array([0.0, 0, 1]), "b": np.array([np.sin(pi / 9), 0, np.cos(pi / 9)]),
              "c": np.array([0.673648, 0.729444, 0.118782]),
              "d": np.array([np.sin(pi / 3), 0, np.cos(pi / 3)])}
@@ -223,6 +251,8 @@ CASES = {
     "planar_2dof": (planar_2dof, [(-pi, pi), (-pi, pi), SIDES, SIDES], {"A", "E"}, {"x", "y"}),
     "rssr": (rssr, [(-pi, pi), SIDES], {"t"}, {"psi"}),
     "spherical_fourbar": (spherical_fourbar, [(-pi, pi), SIDES], {"A"}, {"D"}),
+    "rusr": (rusr, [(-pi, pi), SIDES], {"t"}, {"psi"}),
+    "rsrc": (rsrc, [(-pi, pi), SIDES, SIDES], {"t"}, {"s_d"}),
     "3rps_section": (rps3, [(-0.4, 0.4), (-0.4, 0.4)], {"r1", "r2", "r3"},
                      {"z", "roll", "pitch"}),
 }
@@ -399,6 +429,12 @@ def test_user_errors_name_the_field(name, edit, field, words):
      "a sphere linkage has joints R"),
     ("3rps_section", lambda d: d["output"].update(coordinates=["z", "yaw"]), "output",
      "2 output coordinate(s) for 3 actuated joint(s)"),
+    ("rusr", lambda d: d["joints"][1].update(range=[0, 1]), "joints[1].type",
+     "a universal joint has no range, value or actuator"),
+    ("rusr", lambda d: d["joints"][1].pop("axis2"), "joints[1].axis2",
+     "a universal joint, and only it, has a second axis"),
+    ("rsrc", lambda d: d["joints"][3].pop("range"), "joints[3].range",
+     "a C joint needs a range"),
     ("3rps_section", lambda d: d["joints"][0].update(actuated=True), "joints",
      "Grübler–Kutzbach mobility 6*(8 - 1) - 39 = 3, but 4 joint(s) are actuated (a1, r1, r2"),
     ("rssr", lambda d: d["bodies"][2]["points"].update(C=[20, 0, 0]), "joints",

@@ -52,23 +52,26 @@ class Body(BaseModel):
 
 
 class Joint(BaseModel):
-    """A joint between two bodies: revolute ``R``, prismatic ``P`` or spherical ``S`` (3d).
+    """A joint between two bodies: revolute ``R``, prismatic ``P``; in 3d also spherical
+    ``S``, universal ``U`` and cylindrical ``C``.
 
     ``at`` gives the joint's point on each body (a point name or coordinates in that body's
     frame; by default the origins). A ``P`` joint slides along ``axis`` (in the first body's
     frame) and keeps the two frames parallel; its variable is the distance along the unit
     axis. An ``R`` joint turns the second body's frame by its angle about ``axis`` (3d and
-    sphere; the plane's normal in
-    the plane): at angle 0 the two frames are parallel.
+    sphere; the plane's normal in the plane): at angle 0 the two frames are parallel. ``C``
+    turns and slides along ``axis`` (the range is its length's); ``U`` turns about ``axis``
+    (first body's frame), then about ``axis2`` (second body's frame).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: Name
-    type: Literal["R", "P", "S"]
+    type: Literal["R", "P", "S", "U", "C"]
     bodies: tuple[Name, Name]
     at: tuple[PointRef | None, PointRef | None] | None = None
     axis: Vector | None = None
+    axis2: Vector | None = None
     actuated: bool = False
     range: tuple[Number, Number] | None = None
     value: Number | None = None
@@ -77,16 +80,21 @@ class Joint(BaseModel):
     @model_validator(mode="after")
     def _check(self) -> Joint:
         """Axis only on P (and non-zero), degrees only on R, angles inside [-pi, pi]."""
-        if self.axis is not None and math.hypot(*self.axis) < 1e-12:
-            raise MechanismError("axis", "the axis has zero length")
-        if self.type == "P":
-            if self.axis is None:
-                raise MechanismError("axis", "a prismatic joint needs an axis")
+        for name, axis in (("axis", self.axis), ("axis2", self.axis2)):
+            if axis is not None and math.hypot(*axis) < 1e-12:
+                raise MechanismError(name, "the axis has zero length")
+        if (self.axis2 is None) != (self.type != "U"):
+            raise MechanismError("axis2", "a universal joint, and only it, has a second axis")
+        if self.type in ("P", "C", "U") and self.axis is None:
+            raise MechanismError("axis", f"a {self.type} joint needs an axis")
+        if self.type in ("P", "C"):
             if self.unit == "deg":
-                raise MechanismError("unit", "a prismatic joint's variable is a length")
+                raise MechanismError("unit", f"a {self.type} joint's range is a length")
             if self.range is None and self.value is None:
-                raise MechanismError("range", "a prismatic joint needs a range (its lengths) "
-                                              "or a value")
+                raise MechanismError("range", f"a {self.type} joint needs a range (its "
+                                              "lengths) or a value")
+        if self.type == "U" and (self.range or self.value is not None or self.actuated):
+            raise MechanismError("type", "a universal joint has no range, value or actuator")
         if self.type == "S" and (self.axis or self.range or self.value is not None
                                  or self.actuated):
             raise MechanismError("type", "a spherical joint has no axis, range, value or "
@@ -219,9 +227,10 @@ class Linkage(BaseModel):
             for k, ref in enumerate(joint.at or ()):
                 if isinstance(ref, tuple):
                     _check_dimension(f"joints[{i}].at[{k}]", ref, dim)
-            if joint.axis is not None:
-                _check_dimension(f"joints[{i}].axis", joint.axis, dim)
-            allowed = {"plane": "RP", "3d": "RPS", "sphere": "R"}[self.space]
+            for name in ("axis", "axis2"):
+                if getattr(joint, name) is not None:
+                    _check_dimension(f"joints[{i}].{name}", getattr(joint, name), dim)
+            allowed = {"plane": "RP", "3d": "RPSUC", "sphere": "R"}[self.space]
             if joint.type not in allowed:
                 raise MechanismError(f"joints[{i}].type", f"a {self.space} linkage has joints "
                                      f"{', '.join(allowed)}")

@@ -5,8 +5,9 @@ distance between its joint points, one equation (its idle spin about the line be
 leaves the count); on a sphere a body with two revolute joints becomes the angle between
 their axes. A spanning tree of the other joints from the ground, spherical joints taken
 last, gives every body its rotation and origin: a revolute joint turns the child by its angle
-about its axis (Rodrigues, linear in cos and sin), a prismatic joint slides it, a spherical
-joint gives the child its own roll, pitch and yaw. Each spherical joint left out of the tree
+about its axis (Rodrigues, linear in cos and sin), a prismatic joint slides it, a cylindrical
+joint does both along one axis, a universal joint turns it about two axes, a spherical joint
+gives the child its own roll, pitch and yaw. Each spherical joint left out of the tree
 closes a loop with three position equations.
 """
 
@@ -20,7 +21,7 @@ from solver.model.linkage.graph import Edge, cycle_of, spanning_tree
 from solver.model.linkage.schema import GROUND, Linkage
 from solver.model.mechanism import MechanismError
 
-CONSTRAINTS = {"R": 5, "P": 5, "S": 3}
+CONSTRAINTS = {"R": 5, "P": 5, "S": 3, "U": 4, "C": 4}
 PITCH_LIMIT = math.radians(80.0)
 OUTPUT_PAD = 1e-9
 RPY = ("roll", "pitch", "yaw")
@@ -104,37 +105,50 @@ class SpatialDerivation(Derivation):
         b0, b1 = joint.bodies
         gap = sp.vadd(self._world(b0, self._point(i, 0)), self._world(b1, self._point(i, 1)),
                       sign=-1)
-        if joint.type == "P":
-            slide = sp.scaled(sp.var(joint.name), sp.vector(_unit(joint.axis)))
+        if joint.type in ("P", "C"):
+            length = joint.name if joint.type == "P" else f"{joint.name}_d"
+            slide = sp.scaled(sp.var(length), sp.vector(_unit(joint.axis)))
             gap = sp.vadd(gap, sp.matvec(self.rotation[b0], slide))
         return gap
 
     def _place_bodies(self) -> None:
         """Rotation and origin of every body along the tree, with the joint variables."""
-        link = self.link
         for edge, parent, child in self.tree.order:
-            i, joint = edge.index, link.joints[edge.index]
+            i, joint = edge.index, self.link.joints[edge.index]
             if joint.type == "S":
                 self.rotation[child] = sp.rpy(*self._rpy_variables(child))
             else:
-                self._variable(joint.name, "angle" if joint.type == "R" else "real",
-                               self._role(i),
-                               joint.range and tuple(joint.radians(v) for v in joint.range),
-                               None if joint.value is None else joint.radians(joint.value))
-                turn = sp.identity()
-                if joint.type == "R":
-                    axis = _unit(joint.axis)
-                    if child == joint.bodies[0]:  # R_0 = R_1 Rot(u, -t) = R_1 Rot(-u, t)
-                        axis = tuple(-a for a in axis)
-                    turn = sp.rodrigues(axis, joint.name)
-                self.rotation[child] = sp.matmul(self.rotation[parent], turn)
-            if self.sphere:
-                self.origin[child] = sp.vector((0.0, 0.0, 0.0))
-                continue
+                turn = self._turn(i)  # R_1 = R_0 turn, so R_0 = R_1 turn^T
+                self.rotation[child] = sp.matmul(self.rotation[parent], turn if child ==
+                                                 joint.bodies[1] else sp.transpose(turn))
             self.origin[child] = sp.vector((0.0, 0.0, 0.0))
-            gap = self._gap(i)
-            self.origin[child] = gap if child == joint.bodies[1] else sp.vadd(
-                sp.vector((0.0, 0.0, 0.0)), gap, sign=-1)
+            if not self.sphere:
+                gap = self._gap(i)
+                self.origin[child] = gap if child == joint.bodies[1] else sp.vadd(
+                    sp.vector((0.0, 0.0, 0.0)), gap, sign=-1)
+
+    def _turn(self, i: int) -> sp.Mat3:
+        """The rotation of joint ``i`` (second body's frame in the first's), declaring its
+        variables: the angle of R, the length of P, angle ``<name>_t`` and length
+        ``<name>_d`` of C, angles ``<name>_1`` (about ``axis``) and ``<name>_2`` (about
+        ``axis2``) of U."""
+        joint = self.link.joints[i]
+        role, value = self._role(i), joint.value
+        bounds = joint.range and tuple(joint.radians(v) for v in joint.range)
+        if joint.type in ("R", "P"):
+            self._variable(joint.name, "angle" if joint.type == "R" else "real", role, bounds,
+                           None if value is None else joint.radians(value))
+            return sp.rodrigues(_unit(joint.axis), joint.name) if joint.type == "R" else (
+                sp.identity())
+        if joint.type == "C":
+            self._variable(f"{joint.name}_t", "angle", "passive", None, None)
+            self._variable(f"{joint.name}_d", "real", role, bounds, value)
+            return sp.rodrigues(_unit(joint.axis), f"{joint.name}_t")
+        first, second = f"{joint.name}_1", f"{joint.name}_2"
+        self._variable(first, "angle", "passive", None, None)
+        self._variable(second, "angle", "passive", None, None)
+        return sp.matmul(sp.rodrigues(_unit(joint.axis), first),
+                         sp.rodrigues(_unit(joint.axis2), second))
 
     def _rpy_variables(self, body: str) -> tuple[str, str, str]:
         """Roll, pitch, yaw variables of a body placed by a spherical joint (named ``roll``...
@@ -163,7 +177,9 @@ class SpatialDerivation(Derivation):
             if joint.type != "S":
                 names = ", ".join(self.link.joints[k].name for k in cycle_of(edge, self.tree))
                 raise MechanismError(f"joints[{edge.index}]", f"the loop {names} has no "
-                                     "spherical joint or binary link to close it; close "
+                                     "spherical joint or binary link to close it (the "
+                                     "orientation equations of R, P, U or C closures are not "
+                                     "derived); close "
                                      f"{self.link.space} loops at an S joint or an S-S link")
             for axis, poly in zip("xyz", self._gap(edge.index), strict=True):
                 self._equation(_nonconstant(poly, f"joints[{edge.index}]", axis),
@@ -201,8 +217,8 @@ class SpatialDerivation(Derivation):
             return
         chosen = out.chosen()
         where = self._world(out.body, self.link.point(out.body, out.point, "output.point"))
-        lengths = {j.name: max(map(abs, j.range or (j.value, j.value)))
-                   for j in self.link.joints if j.type == "P"}
+        lengths = {j.name if j.type == "P" else f"{j.name}_d": max(map(abs, j.range or (
+            j.value, j.value))) for j in self.link.joints if j.type in ("P", "C")}
         for axis, name in enumerate("xyz"):
             if name not in chosen:
                 continue

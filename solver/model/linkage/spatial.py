@@ -77,6 +77,11 @@ def matmul(a: Mat3, b: Mat3) -> Mat3:
     return [[dot(row, col) for col in columns] for row in a]
 
 
+def transpose(m: Mat3) -> Mat3:
+    """``m^T``."""
+    return [[m[j][i] for j in range(3)] for i in range(3)]
+
+
 def identity() -> Mat3:
     """The 3x3 identity."""
     return [[const(float(i == j)) for j in range(3)] for i in range(3)]
