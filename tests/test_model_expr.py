@@ -18,6 +18,7 @@ CASES = [
     ("x**3 - 2*x*y/4 + (y - 1)**2", lambda x, y, t, t1, t2: x**3 - x * y / 2 + (y - 1) ** 2),
     ("-(x + 1)*cos(t) + 2**0.5", lambda x, y, t, t1, t2: -(x + 1) * np.cos(t) + 2**0.5),
     ("cos(1) * x", lambda x, y, t, t1, t2: np.cos(1) * x),
+    ("-x^2 + 2*y^3*cos(t)^2", lambda x, y, t, t1, t2: -(x**2) + 2 * y**3 * np.cos(t) ** 2),
 ]
 
 

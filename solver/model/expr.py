@@ -1,10 +1,10 @@
 """Whitelist parser: equation text -> :class:`Poly` over the model coordinates.
 
 The text is parsed by Python's ``ast`` and only the nodes below are accepted (never ``eval``):
-numbers, ``pi``, variable names, ``+ - *``, division by a constant, ``**`` with a constant
-integer exponent in ``[0, MAX_POWER]`` (any real exponent if the base is a constant too),
-parentheses, unary ``+``/``-``, and ``cos``/``sin`` of an integer combination of angle
-variables plus a constant, expanded by angle addition:
+numbers, ``pi``, variable names, ``+ - *``, division by a constant, ``**`` (or ``^``, read
+as ``**``) with a constant integer exponent in ``[0, MAX_POWER]`` (any real exponent if the
+base is a constant too), parentheses, unary ``+``/``-``, and ``cos``/``sin`` of an integer
+combination of angle variables plus a constant, expanded by angle addition:
 ``e^{i(k t + c)} = e^{ic} (c_t + i s_t)^k`` (the conjugate for ``k < 0``).
 """
 
@@ -66,7 +66,7 @@ def parse_expression(text: str, symbols: Symbols) -> Poly:
     if not text.strip():
         raise ExprError("empty expression")
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        tree = ast.parse(text.strip().replace("^", "**"), mode="eval")
     except SyntaxError as err:
         raise ExprError(f"invalid syntax at column {err.offset}: {err.msg}") from None
     except (RecursionError, MemoryError, ValueError):

@@ -5,15 +5,44 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from solver.model.expr import RESERVED, ExprError, Symbols, parse_equation, parse_expression
 
 MAX_FILE_BYTES = 1_000_000
 ANGLE_TOLERANCE = 1e-9
 ROLES = ("output", "input", "passive")
+
+
+def constant(value: object) -> float:
+    """A number given as a JSON number or as a constant expression such as ``"pi/2"``."""
+    if isinstance(value, bool):
+        raise ValueError("a number, not a boolean")
+    if isinstance(value, int | float):
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError("a number or a constant expression such as \"pi/2\"")
+    try:
+        poly = parse_expression(value, Symbols({}, {}))
+    except ExprError as err:
+        raise ValueError(f"{value!r}: {err}") from None
+    if not poly.is_constant():
+        raise ValueError(f"{value!r} is not a constant")
+    return poly.constant_value()
+
+
+Number = Annotated[float, BeforeValidator(constant)]
+"""A float given as a JSON number or a constant expression (``"pi/2"``, ``"3**0.5/2"``)."""
 
 
 class MechanismError(ValueError):
@@ -40,9 +69,9 @@ class Variable(BaseModel):
 
     name: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=32)
     kind: Literal["real", "angle"]
-    range: tuple[float, float] | None = None
+    range: tuple[Number, Number] | None = None
     role: Literal["input", "output", "passive"] | None = None
-    value: float | None = None
+    value: Number | None = None
 
     @field_validator("name")
     @classmethod

@@ -5,10 +5,9 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from solver.model.expr import ExprError, Symbols, parse_expression
-from solver.model.mechanism import ANGLE_TOLERANCE, MechanismError
+from solver.model.mechanism import ANGLE_TOLERANCE, MechanismError, Number
 
 GROUND = "ground"
 PLANE_COORDINATES = ("x", "y", "phi")
@@ -19,24 +18,6 @@ DIMENSION = {"plane": 2, "3d": 3, "sphere": 3}
 NAME = r"^[A-Za-z_][A-Za-z0-9_]*$"
 
 
-def _number(value: object) -> float:
-    """A number given as a JSON number or as a constant expression such as ``"pi/2"``."""
-    if isinstance(value, bool):
-        raise ValueError("a number, not a boolean")
-    if isinstance(value, int | float):
-        return float(value)
-    if not isinstance(value, str):
-        raise ValueError("a number or a constant expression such as \"pi/2\"")
-    try:
-        poly = parse_expression(value, Symbols({}, {}))
-    except ExprError as err:
-        raise ValueError(f"{value!r}: {err}") from None
-    if not poly.is_constant():
-        raise ValueError(f"{value!r} is not a constant")
-    return poly.constant_value()
-
-
-Number = Annotated[float, BeforeValidator(_number)]
 Vector = tuple[Number, Number] | tuple[Number, Number, Number]
 Name = Annotated[str, Field(pattern=NAME, max_length=26)]
 PointRef = Name | Vector
