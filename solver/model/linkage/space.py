@@ -229,7 +229,7 @@ class SpatialDerivation(Derivation):
             self._variable(name, "real", "output",
                            out.ranges.get(name, (centre - reach - pad, centre + reach + pad)),
                            out.values.get(name))
-            self._equation(f"{name} = {sp.text(where[axis])}", f"output {name}")
+            self._equation(f"{name} = {sp.text(sp.reduced(where[axis]))}", f"output {name}")
         names = {v["name"] for v in self.variables}
         if any(a in chosen for a in RPY) and "roll" not in names:
             raise MechanismError("output.coordinates", f"roll, pitch and yaw are the angles of "
@@ -245,7 +245,9 @@ def _unit(v: tuple[float, ...]) -> tuple[float, ...]:
 
 
 def _nonconstant(poly: sp.SPoly, field: str, what: str) -> str:
-    """The text of a closure equation; MechanismError if it has no variable."""
+    """The text of a closure equation (``sin**2`` reduced); MechanismError if it has no
+    variable."""
+    poly = sp.reduced(poly)
     if sp.is_constant(poly):
         raise MechanismError(field, f"the {what} equation this closes is constant "
                              f"({sp.text(poly)} = 0): it is redundant or cannot close")

@@ -105,6 +105,23 @@ def rpy(roll: str, pitch: str, yaw: str) -> Mat3:
     return matmul(rz, matmul(ry, rx))
 
 
+def reduced(p: SPoly) -> SPoly:
+    """``p`` with every ``sin(t)**2`` replaced by ``1 - cos(t)**2`` (equal on the circle), so
+    that ``cos(t)**2 + sin(t)**2`` terms cancel and the degree stays low."""
+    total: SPoly = {}
+    for mono, c in p.items():
+        square = next((f for f, k in mono if f.startswith("sin(") and k >= 2), None)
+        if square is None:
+            total = add(total, {mono: c})
+            continue
+        rest = {f: k for f, k in mono}
+        rest[square] -= 2
+        base = {tuple(sorted((f, k) for f, k in rest.items() if k)): c}
+        cosine = var(f"cos({square[4:]}")
+        total = add(total, reduced(add(base, mul(base, mul(cosine, cosine)), sign=-1)))
+    return total
+
+
 def is_constant(p: SPoly) -> bool:
     """True if ``p`` has no factor."""
     return all(not mono for mono in p)
