@@ -193,6 +193,9 @@ class Linkage(BaseModel):
         for k, name in enumerate(out.joints):
             if name not in joints:
                 raise MechanismError(f"output.joints[{k}]", f"unknown joint '{name}'")
+            if self.joints[joints[name]].type in ("S", "U"):
+                raise MechanismError(f"output.joints[{k}]", f"joint '{name}' has no single "
+                                     "variable (an output joint is R, P or C)")
             if self.joints[joints[name]].actuated:
                 raise MechanismError(f"output.joints[{k}]", f"joint '{name}' is actuated "
                                      "(an input); an output is a different joint")

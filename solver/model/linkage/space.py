@@ -176,11 +176,12 @@ class SpatialDerivation(Derivation):
             joint = self.link.joints[edge.index]
             if joint.type != "S":
                 names = ", ".join(self.link.joints[k].name for k in cycle_of(edge, self.tree))
+                where = ("a binary link (a body with two revolute joints without variables)"
+                         if self.sphere else "an S joint or an S-S link")
                 raise MechanismError(f"joints[{edge.index}]", f"the loop {names} has no "
                                      "spherical joint or binary link to close it (the "
                                      "orientation equations of R, P, U or C closures are not "
-                                     "derived); close "
-                                     f"{self.link.space} loops at an S joint or an S-S link")
+                                     f"derived); close {self.link.space} loops at {where}")
             for axis, poly in zip("xyz", self._gap(edge.index), strict=True):
                 self._equation(_nonconstant(poly, f"joints[{edge.index}]", axis),
                                joint.name)
