@@ -12,6 +12,7 @@ import pytest
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
+from solver import pipeline
 from solver.classify import Classifier
 from solver.cli import main
 from solver.model import MechanismError, compile_mechanism, load_mechanism
@@ -321,13 +322,14 @@ def fivebar_distal_aligned() -> dict:
             "th_dist2": pi, "x": 1.0, "y": h}
 
 
-def spherical_dead_point(stretched: bool) -> dict:
+def spherical_dead_point(stretched: bool, branch: int = 0) -> dict:
     """A dead point of the spherical crank-rocker: crank and coupler on one great circle,
-    the rocker's axis at arc crank + coupler (stretched) or coupler - crank (folded) from a."""
+    the rocker's axis at arc crank + coupler (stretched) or coupler - crank (folded) from a
+    (two rocker angles each, ``branch`` 0 or 1)."""
     arcs = {k: np.arccos(SPHERICAL[k] @ SPHERICAL[m] / np.linalg.norm(SPHERICAL[k])
                          / np.linalg.norm(SPHERICAL[m])) for k, m in ("ab", "bc", "cd", "da")}
     reach = arcs["a"] + arcs["b"] if stretched else arcs["b"] - arcs["a"]
-    psi = rocker_angles(SPHERICAL["a"], np.cos(reach))[0]
+    psi = rocker_angles(SPHERICAL["a"], np.cos(reach))[branch]
     c = turned(SPHERICAL["d"], psi, SPHERICAL["c"])
     theta = np.arctan2(c[1], c[0]) + (0 if stretched else pi)
     return {"A": float((theta + pi) % (2 * pi) - pi), "D": psi}
@@ -502,3 +504,21 @@ def test_build_reports_a_bad_linkage_as_a_user_error(tmp_path, capsys):
     assert main(["build", str(path), "-o", str(tmp_path / "m.json")]) == 2
     assert capsys.readouterr().err.strip() == (
         "singmap: error: joints[3].axis: the axis has zero length")
+
+
+def test_the_spherical_four_bar_inverse_singularities_are_its_two_dead_points():
+    """End to end through the pipeline: the inverse-singularity boxes (sigma 0.2) cover the
+    four dead points (two rocker extremes in each assembly mode), and every box lies next to
+    one of them."""
+    model = model_of("spherical_fourbar")
+    records, _ = pipeline.solve(model, "inverse", 0.2, processes=1)
+    points = [model.q_of(np.array([p["A"], p["D"]]))
+              for p in (spherical_dead_point(s, b) for s in (True, False) for b in (0, 1))]
+
+    def inside(q, record, pad=0.0):
+        """Whether coordinates q lie in the record's cos/sin box (padded)."""
+        return all(lo - pad <= q[k] <= hi + pad
+                   for k, (lo, hi) in enumerate(record["cs"].values()))
+
+    assert all(any(inside(q, r) for r in records) for q in points)
+    assert all(any(inside(q, r, pad=0.3) for q in points) for r in records)
