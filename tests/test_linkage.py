@@ -435,6 +435,8 @@ def test_user_errors_name_the_field(name, edit, field, words):
      "a universal joint has no range, value or actuator"),
     ("rusr", lambda d: d["joints"][1].pop("axis2"), "joints[1].axis2",
      "a universal joint, and only it, has a second axis"),
+    ("spherical_fourbar", lambda d: d["joints"][0].update(at=[[0, 0, 1], [0, 0, 1]]),
+     "joints[0].at", "on a sphere a joint has no points"),
     ("rusr", lambda d: d["output"].update(joints=["B"]), "output.joints[0]",
      "joint 'B' has no single variable"),
     ("rsrc", lambda d: d["joints"][3].pop("range"), "joints[3].range",

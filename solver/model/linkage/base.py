@@ -7,6 +7,8 @@ from typing import Any
 from solver.model.linkage.schema import Linkage
 from solver.model.mechanism import MechanismError
 
+OUTPUT_PAD = 1e-9
+
 
 class Derivation:
     """Variables (equation-format dicts), equations, and what each equation closes."""
@@ -33,6 +35,25 @@ class Derivation:
         """Append an equation and the joint (or output) it comes from."""
         self.equations.append(text)
         self.sources.append(source)
+
+    def _lengths(self) -> dict[str, float]:
+        """The largest ``|d|`` of every length variable (a P joint's, a C joint's
+        ``<name>_d``) over its range or value."""
+        return {j.name if j.type == "P" else f"{j.name}_d":
+                max(map(abs, j.range or (j.value, j.value)))
+                for j in self.link.joints if j.type in ("P", "C")}
+
+    def _position_output(self, name: str, centre: float, reach: float, expr: str) -> None:
+        """Output coordinate ``name = expr``; its range is the user's, or ``centre +- reach``
+        (``|expr - centre| <= reach`` everywhere), padded."""
+        out = self.link.output
+        if reach == 0.0:
+            raise MechanismError("output", f"output {name} does not move")
+        pad = OUTPUT_PAD * (1.0 + reach)
+        self._variable(name, "real", "output",
+                       out.ranges.get(name, (centre - reach - pad, centre + reach + pad)),
+                       out.values.get(name))
+        self._equation(f"{name} = {expr}", f"output {name}")
 
     def _role(self, i: int) -> str:
         """The role of joint ``i``'s variable."""

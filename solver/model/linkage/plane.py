@@ -19,8 +19,6 @@ from solver.model.linkage.planar import Angle, Vec, add, angle_sum, bound, compo
 from solver.model.linkage.schema import GROUND, Joint, Linkage
 from solver.model.mechanism import MechanismError
 
-OUTPUT_PAD = 1e-9
-
 
 class PlanarDerivation(Derivation):
     """The variables and equations of a planar linkage (built on construction)."""
@@ -155,20 +153,10 @@ class PlanarDerivation(Derivation):
             return
         point = self.link.point(out.body, out.point, "output.point")
         where = self._world(out.body, point)
-        lengths = {j.name: max(map(abs, j.range or (j.value, j.value)))
-                   for j in self.link.joints if j.type == "P"}
         for axis, name in enumerate(("x", "y")):
-            if name not in out.chosen():
-                continue
-            terms = component(where, axis)
-            centre, reach = bound(terms, lengths)
-            if reach == 0.0:
-                raise MechanismError("output", f"output {name} does not move")
-            pad = OUTPUT_PAD * (1.0 + reach)
-            self._variable(name, "real", "output",
-                           out.ranges.get(name, (centre - reach - pad, centre + reach + pad)),
-                           out.values.get(name))
-            self._equation(f"{name} = {text(terms)}", f"output {name}")
+            if name in out.chosen():
+                terms = component(where, axis)
+                self._position_output(name, *bound(terms, self._lengths()), text(terms))
         if "phi" in out.chosen() and self.angles[self.groups.find(out.body)] != (("phi", 1),):
             angle = " + ".join(name for name, _ in self.angles[self.groups.find(out.body)])
             raise MechanismError("output.coordinates", f"the orientation of body '{out.body}' "

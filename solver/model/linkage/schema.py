@@ -208,6 +208,9 @@ class Linkage(BaseModel):
             for name, v in body.points.items():
                 _check_dimension(f"bodies[{i}].points.{name}", v, dim)
         for i, joint in enumerate(self.joints):
+            if self.space == "sphere" and joint.at is not None:
+                raise MechanismError(f"joints[{i}].at", "on a sphere a joint has no points "
+                                     "(every axis passes through the origin)")
             for k, ref in enumerate(joint.at or ()):
                 if isinstance(ref, tuple):
                     _check_dimension(f"joints[{i}].at[{k}]", ref, dim)

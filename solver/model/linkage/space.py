@@ -23,7 +23,6 @@ from solver.model.mechanism import MechanismError
 
 CONSTRAINTS = {"R": 5, "P": 5, "S": 3, "U": 4, "C": 4}
 PITCH_LIMIT = math.radians(80.0)
-OUTPUT_PAD = 1e-9
 RPY = ("roll", "pitch", "yaw")
 
 
@@ -218,19 +217,10 @@ class SpatialDerivation(Derivation):
             return
         chosen = out.chosen()
         where = self._world(out.body, self.link.point(out.body, out.point, "output.point"))
-        lengths = {j.name if j.type == "P" else f"{j.name}_d": max(map(abs, j.range or (
-            j.value, j.value))) for j in self.link.joints if j.type in ("P", "C")}
         for axis, name in enumerate("xyz"):
-            if name not in chosen:
-                continue
-            centre, reach = sp.bound(where[axis], lengths)
-            if reach == 0.0:
-                raise MechanismError("output", f"output {name} does not move")
-            pad = OUTPUT_PAD * (1.0 + reach)
-            self._variable(name, "real", "output",
-                           out.ranges.get(name, (centre - reach - pad, centre + reach + pad)),
-                           out.values.get(name))
-            self._equation(f"{name} = {sp.text(sp.reduced(where[axis]))}", f"output {name}")
+            if name in chosen:
+                poly = sp.reduced(where[axis])
+                self._position_output(name, *sp.bound(poly, self._lengths()), sp.text(poly))
         names = {v["name"] for v in self.variables}
         if any(a in chosen for a in RPY) and "roll" not in names:
             raise MechanismError("output.coordinates", f"roll, pitch and yaw are the angles of "
