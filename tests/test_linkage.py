@@ -524,3 +524,44 @@ def test_the_spherical_four_bar_inverse_singularities_are_its_two_dead_points():
 
     assert all(any(inside(q, r) for r in records) for q in points)
     assert all(any(inside(q, r, pad=0.3) for q in points) for r in records)
+
+
+def reversed_joint(name: str, joint: str, **changes) -> dict:
+    """An example linkage with one joint's bodies (and points) swapped, fields changed."""
+    doc = linkage(name)
+    spec = next(j for j in doc["joints"] if j["name"] == joint)
+    spec["bodies"] = spec["bodies"][::-1]
+    if "at" in spec:
+        spec["at"] = spec["at"][::-1]
+    spec.update(changes)
+    return doc
+
+
+@pytest.mark.parametrize(("name", "doc", "fk", "ranges", "mapping"), [
+    ("rssr", reversed_joint("rssr", "psi"), rssr, [(-pi, pi), SIDES],
+     lambda v: {**v, "psi": -v["psi"]}),
+    ("rsrc", reversed_joint("rsrc", "s", range=[-5, 2]), rsrc, [(-pi, pi), SIDES, SIDES],
+     lambda v: {**v, "s_t": -v["s_t"], "s_d": -v["s_d"]}),
+    ("rusr", reversed_joint("rusr", "B", axis=[0, 1, 0], axis2=[0, 0, 1]), rusr,
+     [(-pi, pi), SIDES], lambda v: {**v, "B_1": -v["B_2"], "B_2": -v["B_1"]}),
+    ("slider_crank", reversed_joint("slider_crank", "s", range=[-4, 0]), slider_crank,
+     [(-pi, pi)], lambda v: {**v, "s": -v["s"]}),
+    ("fourbar", reversed_joint("fourbar", "D"), fourbar, [(-pi, pi), SIDES],
+     lambda v: {**v, "D": -v["D"]}),
+])
+def test_a_joint_given_the_other_way_round_negates_its_variables(name, doc, fk, ranges,
+                                                                 mapping):
+    """Swapping a joint's bodies (the axis now in the other body's frame) turns and slides the
+    other way: the same configurations with the joint's variables negated (U: also swapped)."""
+    model = compile_mechanism(load_mechanism(doc))
+    for values in configurations(fk, 6, *ranges):
+        assert residual(model, mapping(values)) < 1e-9
+
+
+def test_solve_takes_a_linkage_file(tmp_path):
+    out = tmp_path / "boxes.json"
+    assert main(["solve", str(LINKAGES / "rssr.json"), "--system", "inverse", "--sigma", "0.2",
+                 "-o", str(out), "--processes", "1"]) == 0
+    document = json.loads(out.read_text())
+    assert document["mechanism"] == "rssr" and document["boxes"]
+    assert {"t", "psi"} == set(document["boxes"][0]["intervals"])
