@@ -565,3 +565,15 @@ def test_solve_takes_a_linkage_file(tmp_path):
     document = json.loads(out.read_text())
     assert document["mechanism"] == "rssr" and document["boxes"]
     assert {"t", "psi"} == set(document["boxes"][0]["intervals"])
+
+
+def test_the_four_bar_gives_the_hand_written_singular_boxes_box_for_box():
+    names = {"t1": "A", "t2": "th_coupler", "t3": "D"}
+    boxes = []
+    for path, order in ((EXAMPLES / "fourbar.json", list(names)),
+                        (LINKAGES / "fourbar.json", list(names.values()))):
+        records, _ = pipeline.solve(compile_mechanism(load_mechanism(path)), "singular", 0.1,
+                                    processes=1)
+        boxes.append(sorted(tuple(np.round(np.ravel([r["intervals"][n] for n in order]), 6))
+                            for r in records))
+    assert boxes[0] == boxes[1] and len(boxes[0]) == 4
