@@ -121,6 +121,21 @@ def stephenson(a: float, side1: int, side2: int) -> dict | None:
             "F": angle(G - F)}
 
 
+def watt(a: float, side1: int, side2: int) -> dict | None:
+    """Crank angle a: the Watt II six-bar, first four-bar, then the second from E."""
+    B, D, G = np.array([np.cos(a), np.sin(a)]), np.array([3.0, 0]), np.array([6.0, 0])
+    C = circles(B, 3, D, 2, side1)
+    if C is None:
+        return None
+    tr = angle(C - D)
+    E = D + rot(tr) @ np.array([1.5, 1.0])
+    F = circles(E, 3, G, 2, side2)
+    if F is None:
+        return None
+    return {"A": a, "th_coupler": angle(C - B), "th_rocker": tr, "th_coupler2": angle(F - E),
+            "G": angle(F - G)}
+
+
 def planar_2dof(ta: float, te: float, s1: int, s2: int) -> dict | None:
     """Input angles: the paper's manipulator (A = (-2, 0), D = 0, E = (1, 0))."""
     A, D, E = np.array([-2.0, 0]), np.zeros(2), np.array([1.0, 0])
@@ -249,6 +264,7 @@ CASES = {
              {"x", "y", "phi"}),
     "slider_crank": (slider_crank, [(-pi, pi)], {"t"}, {"s"}),
     "stephenson6": (stephenson, [(-pi, pi), SIDES, SIDES], {"A"}, {"F"}),
+    "watt6": (watt, [(-pi, pi), SIDES, SIDES], {"A"}, {"G"}),
     "planar_2dof": (planar_2dof, [(-pi, pi), (-pi, pi), SIDES, SIDES], {"A", "E"}, {"x", "y"}),
     "rssr": (rssr, [(-pi, pi), SIDES], {"t"}, {"psi"}),
     "spherical_fourbar": (spherical_fourbar, [(-pi, pi), SIDES], {"A"}, {"D"}),
