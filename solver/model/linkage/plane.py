@@ -131,7 +131,7 @@ class PlanarDerivation(Derivation):
         """Body origins along the tree; two loop equations per closing joint."""
         joints = self.link.joints
         for edge, _, child in self.body_tree.order:
-            self.origins[child] = {}
+            self.origins[child] = {}  # the gap without the child's origin
             gap = self._gap(edge.index, joints[edge.index])
             self.origins[child] = gap if child == joints[edge.index].bodies[1] else add({}, gap,
                                                                                         sign=-1)

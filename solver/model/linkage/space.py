@@ -34,10 +34,9 @@ class SpatialDerivation(Derivation):
         super().__init__(link)
         self.sphere = link.space == "sphere"
         self.links = self._binary_links()
-        cut = {i for _, i, k in self.links for i in (i, k)}
+        cut = {j for _, *pair in self.links for j in pair}
         self._check_counts(*self._grubler())
-        joints = [(i, j) for i, j in enumerate(link.joints) if i not in cut]
-        edges = [Edge(i, *j.bodies) for i, j in joints]
+        edges = [Edge(i, *j.bodies) for i, j in enumerate(link.joints) if i not in cut]
         self.tree = spanning_tree(GROUND, edges, [e for e in edges
                                                   if link.joints[e.index].type != "S"])
         removed = {body for body, _, _ in self.links}
@@ -120,7 +119,7 @@ class SpatialDerivation(Derivation):
                 turn = self._turn(i)  # R_1 = R_0 turn, so R_0 = R_1 turn^T
                 self.rotation[child] = sp.matmul(self.rotation[parent], turn if child ==
                                                  joint.bodies[1] else sp.transpose(turn))
-            self.origin[child] = sp.vector((0.0, 0.0, 0.0))
+            self.origin[child] = sp.vector((0.0, 0.0, 0.0))  # the gap without the origin
             if not self.sphere:
                 gap = self._gap(i)
                 self.origin[child] = gap if child == joint.bodies[1] else sp.vadd(
