@@ -427,7 +427,9 @@ def edited(name: str, edit) -> dict:
     ("fourbar", lambda d: d.update(format="linkages"), "format", "unknown format"),
     ("slider_crank", lambda d: d["joints"][3].pop("range"), "joints[3].range",
      "needs a range"),
-    ("fourbar", lambda d: d["joints"][0].update(range=[0, 200], unit="deg"), "joints[0].range",
+    ("fourbar", lambda d: d["joints"][0].update(range=[-200, 200], unit="deg"),
+     "joints[0].range", "at most one turn"),
+    ("fourbar", lambda d: d["joints"][0].update(value=200, unit="deg"), "joints[0].value",
      "inside [-pi, pi]"),
 ])
 def test_user_errors_name_the_field(name, edit, field, words):
@@ -593,3 +595,39 @@ def test_the_four_bar_gives_the_hand_written_singular_boxes_box_for_box():
         boxes.append(sorted(tuple(np.round(np.ravel([r["intervals"][n] for n in order]), 6))
                             for r in records))
     assert boxes[0] == boxes[1] and len(boxes[0]) == 4
+
+
+def rocker_dead_angles() -> list[float]:
+    """The four-bar rocker's angles at its dead points: C at 3 from D = (4, 0) and at 2 + 4
+    (stretched) or 4 - 2 (folded) from A, on either side of the x axis."""
+    angles = []
+    for reach in (6.0, 2.0):
+        x = (reach**2 - 9 + 16) / 8
+        for side in (-1, 1):
+            angles.append(float(np.arctan2(side * np.sqrt(reach**2 - x**2), x - 4)))
+    return angles
+
+
+@pytest.mark.parametrize("limit", [[2.5, 3.8], [-3.8, -2.5], [143, 218]])
+def test_a_joint_limit_may_cross_pi(limit):
+    """A rocker limit across pi, in the equation format and (in degrees) in the linkage
+    format: the inverse singularities are exactly the dead points inside it (two of the
+    four: the folded ones, near ±2.64)."""
+    if limit[0] > 100:
+        doc = linkage("fourbar")
+        doc["joints"][3].update(range=limit, unit="deg")
+        bounds, rocker = np.radians(limit), "D"
+    else:
+        doc = json.loads((EXAMPLES / "fourbar.json").read_text())
+        doc["variables"][2]["range"] = limit
+        bounds, rocker = np.array(limit), "t3"
+    model = compile_mechanism(load_mechanism(doc))
+    assert [limit.name for limit in model.limits] == [rocker]
+    inside = [t for t in rocker_dead_angles()
+              if bounds[0] + (t - bounds[0]) % (2 * pi) <= bounds[1]]
+    assert len(inside) == 2
+    records, _ = pipeline.solve(model, "inverse", 0.1, processes=1)
+    assert len(records) == 2
+    for record in records:
+        lo, hi = record["intervals"][rocker]
+        assert sum(lo - 1e-9 <= t + k * 2 * pi <= hi + 1e-9 for t in inside for k in (-1, 0, 1))

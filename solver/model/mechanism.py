@@ -21,6 +21,7 @@ from solver.model.expr import RESERVED, ExprError, Symbols, parse_equation, pars
 
 MAX_FILE_BYTES = 1_000_000
 ANGLE_TOLERANCE = 1e-9
+TWO_PI = 2.0 * math.pi
 ROLES = ("output", "input", "passive")
 
 
@@ -83,7 +84,7 @@ class Variable(BaseModel):
 
     @model_validator(mode="after")
     def _check_range(self) -> Variable:
-        """Finite, non-empty ranges; angles inside [-pi, pi]; reals bounded."""
+        """Finite, non-empty ranges; angle ranges at most one turn; reals bounded."""
         if self.value is not None:
             if self.range is not None:
                 raise MechanismError("value", "give either a range or a value, not both")
@@ -104,20 +105,24 @@ class Variable(BaseModel):
         if lo == hi:
             raise MechanismError("range", f"empty range [{lo:g}, {hi:g}]; to fix a variable "
                                           "give \"value\" instead")
-        if self.kind == "angle" and (lo < -math.pi - ANGLE_TOLERANCE
-                                     or hi > math.pi + ANGLE_TOLERANCE):
-            raise MechanismError("range", "an angle range must lie inside [-pi, pi]")
+        if self.kind == "angle" and (lo < -TWO_PI - ANGLE_TOLERANCE
+                                     or hi > TWO_PI + ANGLE_TOLERANCE
+                                     or hi - lo > TWO_PI + ANGLE_TOLERANCE):
+            raise MechanismError("range", "an angle range is at most one turn (hi - lo <= "
+                                          "2 pi) inside [-2 pi, 2 pi], e.g. [2.5, 3.8] across pi")
         return self
 
     @property
     def bounds(self) -> tuple[float, float]:
-        """The (clipped) range of the variable: [-pi, pi] for a free angle."""
+        """The range of the variable: [-pi, pi] for a free angle; an angle range inside
+        [-pi, pi] up to the tolerance is clipped to it, one across ±pi kept as given."""
         if self.value is not None:
             return self.value, self.value
         if self.range is None:
             return -math.pi, math.pi
         lo, hi = self.range
-        if self.kind == "angle":
+        if self.kind == "angle" and lo >= -math.pi - ANGLE_TOLERANCE and (
+                hi <= math.pi + ANGLE_TOLERANCE):
             return max(lo, -math.pi), min(hi, math.pi)
         return lo, hi
 

@@ -58,10 +58,10 @@ def assemble(model: Model) -> np.ndarray:
 
 def _assembled(model: Model, u: np.ndarray, angle: np.ndarray, lo: np.ndarray,
                hi: np.ndarray) -> np.ndarray:
-    """The rows of ``u`` (angles wrapped to [-pi, pi)) that close the loops inside the
-    ranges."""
+    """The rows of ``u`` (each angle wrapped to its turn from its lower bound) that close the
+    loops inside the ranges."""
     u = u.copy()
-    u[:, angle] = (u[:, angle] + np.pi) % (2 * np.pi) - np.pi
+    u[:, angle] = lo[angle] + (u[:, angle] - lo[angle]) % (2 * np.pi)
     residual = np.abs(model.phi_at(model.q_of(u))[:, : model.N]).max(axis=1)
     inside = np.all((u >= lo - BOUND_TOLERANCE) & (u <= hi + BOUND_TOLERANCE), axis=1)
     return u[(residual < RESIDUAL) & inside]

@@ -7,7 +7,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from solver.model.mechanism import ANGLE_TOLERANCE, MechanismError, Number
+from solver.model.mechanism import ANGLE_TOLERANCE, TWO_PI, MechanismError, Number
 
 GROUND = "ground"
 PLANE_COORDINATES = ("x", "y", "phi")
@@ -278,7 +278,13 @@ def _check_range(field: str, bounds: tuple[float, float] | None) -> None:
 
 
 def _check_angles(field: str, values: tuple[float, ...], unit: str) -> None:
-    """Angles (in ``unit``) inside [-pi, pi], a range not inverted or empty."""
+    """A value (in ``unit``) inside [-pi, pi]; a range of at most one turn inside
+    [-2 pi, 2 pi] (so a joint limit may cross ±pi)."""
     rad = [math.radians(v) if unit == "deg" else v for v in values]
-    if any(abs(v) > math.pi + ANGLE_TOLERANCE for v in rad):
-        raise MechanismError(field, "an angle must lie inside [-pi, pi] (-180 to 180 degrees)")
+    if len(rad) == 1 and abs(rad[0]) > math.pi + ANGLE_TOLERANCE:
+        raise MechanismError(field, "an angle value must lie inside [-pi, pi] (-180 to 180 "
+                                    "degrees)")
+    if len(rad) == 2 and (min(rad) < -TWO_PI - ANGLE_TOLERANCE or max(rad) > TWO_PI
+                          + ANGLE_TOLERANCE or rad[1] - rad[0] > TWO_PI + ANGLE_TOLERANCE):
+        raise MechanismError(field, "an angle range is at most one turn inside [-2 pi, 2 pi] "
+                                    "(-360 to 360 degrees)")
