@@ -362,7 +362,24 @@ def test_the_spherical_four_bar_is_a_grashof_crank_rocker():
     assert all(spherical_fourbar(t, 1) is not None for t in np.linspace(-pi, pi, 25))
 
 
+def rssr_dead_point(guess: tuple[float, float]) -> dict:
+    """A dead point of the RSSR's rocker, by scipy from the geometry: |B - C| = 3.5 and the
+    crank's velocity B'(t) orthogonal to the coupler B - C."""
+
+    def conditions(x):
+        """The coupler length and the orthogonality, at (t, psi)."""
+        t, psi = x
+        B, dB = np.array([np.cos(t), np.sin(t), 0]), np.array([-np.sin(t), np.cos(t), 0])
+        C = np.array([2, 3 - 2 * np.sin(psi), 2 * np.cos(psi)])
+        return [(B - C) @ (B - C) - 3.5**2, (B - C) @ dB]
+
+    solution = root(conditions, guess)
+    assert solution.success
+    return {"t": float(solution.x[0]), "psi": float(solution.x[1])}
+
+
 @pytest.mark.parametrize(("name", "values", "expected"), [
+    ("rssr", rssr_dead_point((0.5, 0.3)), ("RI", "IO")),
     ("spherical_fourbar", spherical_dead_point(True), ("RI", "IO")),
     ("spherical_fourbar", spherical_dead_point(False), ("RI", "IO")),
     ("fivebar", fivebar_leg_stretched(), ("RI", "IO")),
