@@ -5,15 +5,45 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from solver.model.expr import RESERVED, ExprError, Symbols, parse_equation, parse_expression
 
 MAX_FILE_BYTES = 1_000_000
 ANGLE_TOLERANCE = 1e-9
+TWO_PI = 2.0 * math.pi
 ROLES = ("output", "input", "passive")
+
+
+def constant(value: object) -> float:
+    """A number given as a JSON number or as a constant expression such as ``"pi/2"``."""
+    if isinstance(value, bool):
+        raise ValueError("a number, not a boolean")
+    if isinstance(value, int | float):
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError("a number or a constant expression such as \"pi/2\"")
+    try:
+        poly = parse_expression(value, Symbols({}, {}))
+    except ExprError as err:
+        raise ValueError(f"{value!r}: {err}") from None
+    if not poly.is_constant():
+        raise ValueError(f"{value!r} is not a constant")
+    return poly.constant_value()
+
+
+Number = Annotated[float, BeforeValidator(constant)]
+"""A float given as a JSON number or a constant expression (``"pi/2"``, ``"3**0.5/2"``)."""
 
 
 class MechanismError(ValueError):
@@ -40,9 +70,9 @@ class Variable(BaseModel):
 
     name: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=32)
     kind: Literal["real", "angle"]
-    range: tuple[float, float] | None = None
+    range: tuple[Number, Number] | None = None
     role: Literal["input", "output", "passive"] | None = None
-    value: float | None = None
+    value: Number | None = None
 
     @field_validator("name")
     @classmethod
@@ -54,7 +84,7 @@ class Variable(BaseModel):
 
     @model_validator(mode="after")
     def _check_range(self) -> Variable:
-        """Finite, non-empty ranges; angles inside [-pi, pi]; reals bounded."""
+        """Finite, non-empty ranges; angle ranges at most one turn; reals bounded."""
         if self.value is not None:
             if self.range is not None:
                 raise MechanismError("value", "give either a range or a value, not both")
@@ -75,20 +105,24 @@ class Variable(BaseModel):
         if lo == hi:
             raise MechanismError("range", f"empty range [{lo:g}, {hi:g}]; to fix a variable "
                                           "give \"value\" instead")
-        if self.kind == "angle" and (lo < -math.pi - ANGLE_TOLERANCE
-                                     or hi > math.pi + ANGLE_TOLERANCE):
-            raise MechanismError("range", "an angle range must lie inside [-pi, pi]")
+        if self.kind == "angle" and (lo < -TWO_PI - ANGLE_TOLERANCE
+                                     or hi > TWO_PI + ANGLE_TOLERANCE
+                                     or hi - lo > TWO_PI + ANGLE_TOLERANCE):
+            raise MechanismError("range", "an angle range is at most one turn (hi - lo <= "
+                                          "2 pi) inside [-2 pi, 2 pi], e.g. [2.5, 3.8] across pi")
         return self
 
     @property
     def bounds(self) -> tuple[float, float]:
-        """The (clipped) range of the variable: [-pi, pi] for a free angle."""
+        """The range of the variable: [-pi, pi] for a free angle; an angle range inside
+        [-pi, pi] up to the tolerance is clipped to it, one across ±pi kept as given."""
         if self.value is not None:
             return self.value, self.value
         if self.range is None:
             return -math.pi, math.pi
         lo, hi = self.range
-        if self.kind == "angle":
+        if self.kind == "angle" and lo >= -math.pi - ANGLE_TOLERANCE and (
+                hi <= math.pi + ANGLE_TOLERANCE):
             return max(lo, -math.pi), min(hi, math.pi)
         return lo, hi
 
@@ -216,7 +250,7 @@ def _path(loc: tuple, field: str = "") -> str:
     return path or "document"
 
 
-def _from_validation(err: ValidationError) -> MechanismError:
+def validation_error(err: ValidationError) -> MechanismError:
     """The first error of a pydantic ValidationError as a MechanismError with its path."""
     errors = err.errors()
     first = errors[0]
@@ -231,7 +265,10 @@ def _from_validation(err: ValidationError) -> MechanismError:
 
 
 def load_mechanism(source: str | Path | dict[str, Any]) -> Mechanism:
-    """Read (a path) or take (a dict) a mechanism and validate it; raises MechanismError."""
+    """Read (a path) or take (a dict) a mechanism and validate it; raises MechanismError.
+
+    A document with ``"format": "linkage"`` is first derived into the equation format.
+    """
     if isinstance(source, dict):
         data = source
     else:
@@ -251,7 +288,18 @@ def load_mechanism(source: str | Path | dict[str, Any]) -> Mechanism:
             raise MechanismError("json", "JSON nested too deeply") from None
     if not isinstance(data, dict):
         raise MechanismError("document", "a mechanism must be a JSON object")
+    kind = data.get("format", "equations")
+    if kind == "linkage":
+        # Imported here: the linkage compiler builds on this module and on compile.py.
+        from solver.model.linkage import derive
+
+        data = derive(data)
+    elif kind == "equations":
+        data = {key: value for key, value in data.items() if key != "format"}
+    else:
+        raise MechanismError("format", f"unknown format {kind!r} (\"equations\", the default, "
+                                       "or \"linkage\")")
     try:
         return Mechanism.model_validate(data)
     except ValidationError as err:
-        raise _from_validation(err) from None
+        raise validation_error(err) from None
