@@ -82,6 +82,7 @@ class JobInfo(BaseModel):
         "summary": {"boxes": 4, "by_source": {"inverse": 4},
                     "candidate_sets": [{"candidates": [["RI", "IO"]], "boxes": 4}],
                     "confirmed": [{"class": ["RI", "IO"], "boxes": 4}]},
+        "complete": True, "warnings": [],
         "error": None,
     }]})
 
@@ -92,6 +93,10 @@ class JobInfo(BaseModel):
     progress: Progress
     summary: dict[str, Any] | None = Field(
         None, description="As in result.json: boxes per source and candidate set, confirmed.")
+    complete: bool | None = Field(
+        None, description="Once ended with boxes: true if done, false if a limit cut it short.")
+    warnings: list[dict[str, str]] = Field(
+        default_factory=list, description="As in result.json: code and message of each warning.")
     error: str | None = None
 
 

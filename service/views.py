@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterator
+from functools import lru_cache
 
 from service.models import JobInfo, JobOptions, Progress
 from service.store import TERMINAL, JobStore
-from solver.io import iter_document, result_document
+from solver.io import iter_document, presented_text, result_document
 from solver.model import Model, compile_mechanism, load_mechanism
+from solver.report import finds_configuration, warnings_of
 from worker.records import summary_of_tally
 
 STREAM_CHUNK = 1 << 20
@@ -49,6 +51,20 @@ def model_of(job: dict[str, str]) -> Model:
     return compile_mechanism(load_mechanism(json.loads(job["mechanism"])))
 
 
+def configuration_of(job: dict[str, str], summary: dict | None) -> bool | None:
+    """Whether a finished job's mechanism has a configuration in its ranges, checked only when
+    the job found no boxes (None: not checked, or undecided)."""
+    if job["status"] != "done" or summary is None or summary["boxes"]:
+        return None
+    return _finds_configuration(job["mechanism"], float(job["sigma"]))
+
+
+@lru_cache(maxsize=64)
+def _finds_configuration(mechanism: str, sigma: float) -> bool | None:
+    """solver.report.finds_configuration of a mechanism's JSON text, kept for repeated polls."""
+    return finds_configuration(compile_mechanism(load_mechanism(json.loads(mechanism))), sigma)
+
+
 def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
     """The JobInfo of a stored job."""
     phases = store.phases(job_id)
@@ -63,25 +79,34 @@ def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
         boxes_classified=int(job["boxes_classified"]),
         elapsed_seconds=round(end - float(job["created_at"]), 3),
     )
+    summary = job_summary(store, job_id, job)
+    ended = job["status"] in WITH_BOXES
+    complete = job["status"] == "done" if ended else None
+    warnings = warnings_of(summary, bool(complete), configuration_of(job, summary)) if ended else []
     return JobInfo(
         id=job_id,
         status=status_of(job, phases),
         mechanism=job["name"],
         options=JobOptions.model_validate_json(job["options"]),
         progress=progress,
-        summary=job_summary(store, job_id, job),
+        summary=summary,
+        complete=complete,
+        warnings=warnings,
         error=job.get("error") or None,
     )
 
 
 def result_stream(store: JobStore, job_id: str, job: dict[str, str]) -> Iterator[str]:
     """The job's result.json (solver.io.result_document), its boxes streamed from Redis in the
-    CLI's order."""
+    CLI's order (each witness given its values in the mechanism's variables on the way)."""
     info = job_info(store, job_id, job)
     stats = {"seconds": info.progress.elapsed_seconds, "service": info.progress.model_dump()}
-    document = result_document(model_of(job), [], stats, float(job["sigma"]))
-    document["summary"] = info.summary
-    return joined(iter_document(document, store.ordered_records(job_id)))
+    model = model_of(job)
+    document = result_document(model, [], stats, info.options.model_dump(),
+                               job["status"] == "done", configuration_of(job, info.summary),
+                               info.summary)
+    records = (presented_text(model, text) for text in store.ordered_records(job_id))
+    return joined(iter_document(document, records))
 
 
 def joined(chunks: Iterator[str], size: int = STREAM_CHUNK) -> Iterator[str]:

@@ -7,3 +7,5 @@ import os
 # fleet already uses every core. Set before numpy is first imported; a user's value wins.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+__version__ = "0.2.0"

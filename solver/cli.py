@@ -3,18 +3,27 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
+from solver import __version__
+from solver.io import ResultError
 from solver.model import MechanismError, Model, compile_mechanism, load_mechanism
 from solver.paver import Limits
 
 DEFAULT_SIGMA = 0.1
 DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
+EXIT_CODES = """exit status:
+  0  complete result (also: complete with no singularity in the ranges)
+  1  internal error (a bug: please report the traceback)
+  2  user error (bad option, file or mechanism; service unreachable, job failed or cancelled)
+  3  incomplete result: --max-boxes or --max-seconds stopped the run (what was found is written)
+  4  no configuration: the mechanism cannot be assembled in its ranges (nothing to classify)
+  130 interrupted"""
 
 
 class CliError(Exception):
@@ -49,55 +58,101 @@ def _positive(kind: type) -> Callable[[str], float]:
     return parse
 
 
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that shows each option's default (none for options without one)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        """The help text, with ``(default: ...)`` only when there is a default to show."""
+        if action.default in (None, False) or action.default is argparse.SUPPRESS:
+            return action.help or ""
+        return super()._get_help_string(action) or ""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog="singmap", description=__doc__)
+    parser = _Parser(prog="singmap", description=__doc__, epilog=EXIT_CODES,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"singmap {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    solve = commands.add_parser("solve", help="box cover of a configuration or singularity system")
-    _mechanism_options(solve, "boxes.json")
-    solve.add_argument(
-        "--system", choices=("config", "forward", "inverse", "singular"), default="config"
-    )
+    def command(name: str, text: str) -> argparse.ArgumentParser:
+        """A subcommand whose help shows the defaults."""
+        return commands.add_parser(name, help=text, description=text, formatter_class=_Formatter)
 
-    classify = commands.add_parser("classify", help="singularity set, every box classified")
+    solve = command("solve", "box cover of a configuration or singularity system")
+    _mechanism_options(solve, "boxes.json")
+    solve.add_argument("--system", choices=("config", "forward", "inverse", "singular"),
+                       default="config", help="which system to pave")
+
+    classify = command("classify", "singularity set, every box classified")
     _mechanism_options(classify, "result.json")
     classify.add_argument(
         "--refine-floor", type=_positive(float), help="split ambiguous boxes down to this width"
     )
 
-    plot = commands.add_parser("plot", help="draw the boxes of a solve or classify output")
-    plot.add_argument("result", type=Path)
-    plot.add_argument("--axes", default="x,y,tA", help="two or three variable names")
-    plot.add_argument("-o", "--output", type=Path, default=Path("fig.png"))
+    plot = command("plot", "draw the boxes of a solve or classify output (PNG, PDF, SVG)")
+    _result_options(plot, "fig.png")
+    plot.add_argument("--axes", help="two or three variable names (default: the mechanism's "
+                                     "first three variables)")
 
-    serve = commands.add_parser("serve", help="run the HTTP API (uvicorn)")
-    serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--port", type=_positive(int), default=8000)
+    view = command("view", "write an interactive HTML page of a result (opens offline)")
+    _result_options(view, "result.html")
 
-    worker = commands.add_parser("worker", help="run RQ worker processes on this machine")
-    worker.add_argument("--processes", type=_positive(int), default=os.cpu_count() or 1)
+    export = command("export", "write a result's boxes as a table: one row per box")
+    export.add_argument("result", type=Path, help="result.json of solve or classify")
+    export.add_argument("--format", choices=("csv", "npz"), default="csv", help="table format")
+    export.add_argument("-o", "--output", type=Path,
+                        help="output file, - for standard output (default: the result's name "
+                             "with the format's extension)")
 
-    submit = commands.add_parser("submit", help="send a mechanism to a singmap service")
-    submit.add_argument("mechanism", type=Path)
-    submit.add_argument("--url", default="http://127.0.0.1:8000")
-    submit.add_argument("--wait", action="store_true", help="poll until done, write the result")
-    submit.add_argument("-o", "--output", type=Path, default=Path("result.json"))
-    submit.add_argument("--token", default=os.environ.get("SINGMAP_API_TOKEN"))
-    submit.add_argument("--sigma", type=_positive(float), help="default: the service's")
-    submit.add_argument("--max-boxes", type=_positive(int))
-    submit.add_argument("--max-seconds", type=_positive(float))
+    serve = command("serve", "run the HTTP API (uvicorn)")
+    serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    serve.add_argument("--port", type=_positive(int), default=8000, help="port to listen on")
+
+    worker = command("worker", "run RQ worker processes on this machine (reads REDIS_URL)")
+    worker.add_argument("--processes", type=_positive(int), default=os.cpu_count() or 1,
+                        help="worker processes")
+
+    submit = command("submit", "send a mechanism to a singmap service")
+    submit.add_argument("mechanism", type=Path, help="mechanism JSON file")
+    submit.add_argument("--url", default="http://127.0.0.1:8000", help="the service")
+    submit.add_argument("--wait", action="store_true",
+                        help="poll until done, write the result, exit with its status")
+    submit.add_argument("-o", "--output", type=Path, default=Path("result.json"),
+                        help="result file with --wait, - for standard output")
+    submit.add_argument("--token", default=os.environ.get("SINGMAP_API_TOKEN"),
+                        help="bearer token (default: $SINGMAP_API_TOKEN)")
+    submit.add_argument("--sigma", type=_positive(float), help="box width (default: the "
+                                                               "service's)")
+    submit.add_argument("--max-boxes", type=_positive(int), help="stop after processing M boxes")
+    submit.add_argument("--max-seconds", type=_positive(float),
+                        help="stop T seconds after submission")
     return parser
 
 
 def _mechanism_options(command: argparse.ArgumentParser, output: str) -> None:
     """Options shared by solve and classify."""
     command.add_argument("mechanism", type=Path, help="mechanism JSON file")
-    command.add_argument("--sigma", type=_positive(float), default=DEFAULT_SIGMA)
-    command.add_argument("-o", "--output", type=Path, default=Path(output))
-    command.add_argument("--processes", type=_positive(int), default=os.cpu_count() or 1)
+    command.add_argument("--sigma", type=_positive(float), default=DEFAULT_SIGMA,
+                         help="solution boxes are narrower than sigma")
+    command.add_argument("-o", "--output", type=Path, default=Path(output),
+                         help="output file, - for standard output")
+    command.add_argument("--processes", type=_positive(int), default=os.cpu_count() or 1,
+                         help="local processes")
     command.add_argument("--max-boxes", type=_positive(int), help="stop after processing M boxes")
-    command.add_argument("--max-seconds", type=_positive(float), help="stop after T seconds")
+    command.add_argument("--max-seconds", type=_positive(float),
+                         help="stop the whole command after T seconds")
+
+
+def _result_options(command: argparse.ArgumentParser, output: str) -> None:
+    """Options shared by plot and view: the result, which boxes, the output."""
+    command.add_argument("result", type=Path, help="result.json of solve or classify")
+    command.add_argument("-o", "--output", type=Path, default=Path(output),
+                         help="output file, - for standard output")
+    command.add_argument("--classes", action="append", metavar="CLASS",
+                         help="only boxes that may hold this class, e.g. RI,IO (repeatable)")
+    command.add_argument("--source", choices=("forward", "inverse", "config"),
+                         help="only boxes of this system")
 
 
 def _load_model(path: Path) -> Model:
@@ -110,54 +165,145 @@ def _limits(args: argparse.Namespace) -> Limits:
     return Limits(max_boxes=args.max_boxes, max_seconds=args.max_seconds)
 
 
-def _run_solve(args: argparse.Namespace) -> None:
+def check_output(path: Path, option: str = "--output") -> None:
+    """Refuse, before any work, an output path that cannot be written (``-`` is stdout)."""
+    if str(path) == "-":
+        return
+    if path.is_dir():
+        raise CliError(option, f"{path} is a directory")
+    folder = path.parent
+    if not folder.is_dir():
+        raise CliError(option, f"no such directory: {folder}")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise CliError(option, f"cannot write {path}: permission denied")
+
+
+def _configuration(model: Model, args: argparse.Namespace, started: float) -> bool:
+    """Whether the mechanism assembles in its ranges, within what is left of --max-seconds."""
+    from solver.report import CONFIGURATION_CHECK_SECONDS, finds_configuration
+
+    seconds = CONFIGURATION_CHECK_SECONDS
+    if args.max_seconds is not None:
+        seconds = min(seconds, max(0.1, args.max_seconds - (time.monotonic() - started)))
+    return finds_configuration(model, args.sigma, seconds)
+
+
+def _run_solve(args: argparse.Namespace) -> int:
     """``singmap solve``: write the solution boxes of a system."""
     from solver import io, pipeline
 
+    started = time.monotonic()
+    check_output(args.output)
     model = _load_model(args.mechanism)
     records, stats = pipeline.solve(
         model, args.system, args.sigma, _limits(args), args.processes, show_progress=True
     )
-    io.write_document(args.output, io.result_document(model, records, stats, args.sigma))
-    _report(args.output, len(records), stats)
+    configuration = None
+    if not records and stats["complete"]:
+        configuration = False if args.system == "config" else _configuration(model, args, started)
+    options = {"sigma": args.sigma, "system": args.system, "max_boxes": args.max_boxes,
+               "max_seconds": args.max_seconds}
+    document = io.result_document(model, records, stats, options, stats["complete"],
+                                  configuration)
+    return _finish(args.output, document, configuration)
 
 
-def _run_classify(args: argparse.Namespace) -> None:
+def _run_classify(args: argparse.Namespace) -> int:
     """``singmap classify``: write the classified singularity boxes."""
     from solver import io, pipeline
 
+    started = time.monotonic()
+    check_output(args.output)
     model = _load_model(args.mechanism)
     document = pipeline.classify(
         model, args.sigma, args.processes, args.refine_floor, _limits(args), show_progress=True
     )
-    io.write_document(args.output, document)
-    _report(args.output, len(document["boxes"]), document["stats"])
+    configuration = None
+    if not document["boxes"] and document["complete"]:
+        configuration = _configuration(model, args, started)
+        document = io.result_document(model, [], document["stats"], document["options"], True,
+                                      configuration)
+    return _finish(args.output, document, configuration)
 
 
-def _report(path: Path, boxes: int, stats: dict) -> None:
-    """Tell the user what was written."""
-    print(f"singmap: wrote {path} ({boxes} boxes, {stats['seconds']:.1f} s)", file=sys.stderr)
+def _finish(output: Path, document: dict, configuration: bool | None) -> int:
+    """Write a result, tell the user what it holds; the exit status of the result."""
+    from solver import io
+    from solver.report import paragraph
+
+    io.write_document(output, document)
+    print(f"singmap: wrote {output}", file=sys.stderr)
+    print(paragraph(document["mechanism"]["name"], document["summary"], document["complete"],
+                    document["warnings"], document["stats"]["seconds"], configuration),
+          file=sys.stderr)
+    return document["exit_status"]
+
+
+def _selected(args: argparse.Namespace) -> tuple[dict, list[dict]]:
+    """The result of plot/view and its boxes chosen by ``--classes`` and ``--source``."""
+    from solver import io
+    from solver.select import parse_class, select_boxes
+
+    classes = [parse_class(text) for text in args.classes or ()]
+    document = io.load_result(args.result)
+    boxes = select_boxes(document["boxes"], classes, args.source)
+    if not boxes:
+        what = "" if len(boxes) == len(document["boxes"]) else " with those --classes/--source"
+        raise CliError(str(args.result), f"no boxes{what} to draw (see its summary and warnings)")
+    return document, boxes
 
 
 def _run_plot(args: argparse.Namespace) -> None:
     """``singmap plot``: draw a projection of the boxes of a result file."""
-    from solver import io, plot
+    from solver import plot
 
-    try:
-        document = io.read_document(args.result)
-    except json.JSONDecodeError as err:
-        raise CliError(str(args.result), f"not a JSON document ({err})") from None
-    if not isinstance(document, dict) or not isinstance(document.get("boxes"), list):
-        raise CliError(str(args.result), "not a singmap result (no 'boxes' list)")
-    axes = [name.strip() for name in args.axes.split(",")]
+    plot.check_format(args.output)
+    check_output(args.output)
+    document, boxes = _selected(args)
     known = plot.axis_names(document)
+    axes = plot.default_axes(document) if args.axes is None else [
+        name.strip() for name in args.axes.split(",")]
     if len(axes) not in (2, 3):
         raise CliError("--axes", f"give two or three names, got {len(axes)}")
     unknown = [name for name in axes if name not in known]
     if unknown:
         raise CliError("--axes", f"unknown variable {unknown[0]!r}; known: {', '.join(known)}")
-    plot.plot_result(document, axes, args.output)
+    plot.plot_result(document, boxes, axes, args.output)
     print(f"singmap: wrote {args.output}", file=sys.stderr)
+
+
+def _run_view(args: argparse.Namespace) -> None:
+    """``singmap view``: write the interactive HTML page of a result file."""
+    from solver import viewer
+
+    check_output(args.output)
+    document, boxes = _selected(args)
+    _write_text(args.output, viewer.page(document, boxes))
+    print(f"singmap: wrote {args.output}", file=sys.stderr)
+
+
+def _run_export(args: argparse.Namespace) -> None:
+    """``singmap export``: write a result's boxes as CSV or npz."""
+    from solver import export, io
+
+    output = args.output or args.result.with_suffix(f".{args.format}")
+    check_output(output)
+    document = io.load_result(args.result)
+    if args.format == "csv":
+        _write_text(output, "".join(export.csv_lines(document["mechanism"], document["boxes"])))
+    elif str(output) == "-":
+        export.write_npz(sys.stdout.buffer, document["mechanism"], document["boxes"])
+    else:
+        export.write_npz(output, document["mechanism"], document["boxes"])
+    print(f"singmap: wrote {output}", file=sys.stderr)
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write text to a file, or to standard output for ``-``."""
+    if str(path) == "-":
+        sys.stdout.write(text)
+    else:
+        path.write_text(text, encoding="utf-8")
 
 
 def _run_serve(args: argparse.Namespace) -> None:
@@ -174,20 +320,25 @@ def _run_worker(args: argparse.Namespace) -> int:
     return run_workers(args.processes, os.environ.get("REDIS_URL", DEFAULT_REDIS_URL))
 
 
-def _run_submit(args: argparse.Namespace) -> None:
-    """``singmap submit``: post a mechanism to a service, optionally wait for the result."""
+def _run_submit(args: argparse.Namespace) -> int:
+    """``singmap submit``: post a mechanism to a service, optionally wait for the result; the
+    exit status of the job's result with ``--wait``."""
     from service.cli_commands import submit
 
     load_mechanism(args.mechanism)  # report a bad file here, before any network traffic
+    if args.wait:
+        check_output(args.output)
     given = {"sigma": args.sigma, "max_boxes": args.max_boxes, "max_seconds": args.max_seconds}
     options = {key: value for key, value in given.items() if value is not None}
-    submit(args.mechanism, args.url, args.wait, args.output, args.token, options)
+    return submit(args.mechanism, args.url, args.wait, args.output, args.token, options)
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int | None]] = {
     "solve": _run_solve,
     "classify": _run_classify,
     "plot": _run_plot,
+    "view": _run_view,
+    "export": _run_export,
     "serve": _run_serve,
     "worker": _run_worker,
     "submit": _run_submit,
@@ -195,11 +346,11 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int | None]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; return the exit status (2 for user errors)."""
+    """Run the command line; return the exit status (see ``EXIT_CODES``)."""
     args = build_parser().parse_args(argv)
     try:
         status = COMMANDS[args.command](args)
-    except (MechanismError, CliError) as err:
+    except (MechanismError, CliError, ResultError) as err:
         print(f"singmap: error: {err}", file=sys.stderr)
         return 2
     except OSError as err:
@@ -209,3 +360,7 @@ def main(argv: list[str] | None = None) -> int:
         print("singmap: interrupted", file=sys.stderr)
         return 130
     return status or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,14 +3,21 @@
 from __future__ import annotations
 
 import json
+import math
+import sys
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
 
+from solver import __version__
+from solver.legend import legend
 from solver.model import Model, arc_interval
+from solver.report import exit_status, warnings_of
 from solver.system import ExpandedSystem
+
+FORMAT_VERSION = 2
 
 
 def box_record(model: Model, system: ExpandedSystem, box: np.ndarray) -> dict:
@@ -100,15 +107,66 @@ def summary_of_counts(by_source: Counter, sets: Counter, confirmed: Counter) -> 
     }
 
 
-def result_document(model: Model, records: list[dict], stats: dict, sigma: float) -> dict:
-    """The ``result.json`` document: mechanism, sigma, boxes, summary and stats."""
+def result_document(
+    model: Model,
+    records: list[dict],
+    stats: dict,
+    options: dict,
+    complete: bool,
+    configuration: bool | None = None,
+    box_summary: dict | None = None,
+) -> dict:
+    """The ``result.json`` document (format ``FORMAT_VERSION``): what it was computed from and
+    with, whether it is complete and its warnings, the summary, a legend, the boxes and stats.
+
+    ``options`` holds ``sigma`` and the run's limits; ``configuration`` whether the mechanism has
+    a configuration in its ranges (None: not checked); ``box_summary`` the summary when the
+    records are streamed separately (the service).
+    """
+    box_summary = summary(records) if box_summary is None else box_summary
+    warnings = warnings_of(box_summary, complete, configuration)
+    classes = [c for s in box_summary["candidate_sets"] for c in s["candidates"]]
     return {
-        "mechanism": model.mechanism.name,
-        "sigma": sigma,
-        "boxes": records,
-        "summary": summary(records),
+        "format_version": FORMAT_VERSION,
+        "singmap_version": __version__,
+        "complete": complete,
+        "warnings": warnings,
+        "exit_status": exit_status(complete, warnings),
+        "mechanism": model.mechanism.model_dump(mode="json", exclude_none=True),
+        "sigma": options["sigma"],
+        "options": options,
+        "summary": box_summary,
+        "legend": legend(classes),
+        "boxes": [presented(model, record) for record in records],
         "stats": stats,
     }
+
+
+def user_values(model: Model, q: dict[str, float]) -> dict[str, float]:
+    """A point's values in the mechanism's variables (angles in radians) from its coordinates."""
+    values = {}
+    for var in model.mechanism.variables:
+        if var.kind == "angle":
+            values[var.name] = math.atan2(q[f"sin({var.name})"], q[f"cos({var.name})"])
+        else:
+            values[var.name] = q[var.name]
+    return values
+
+
+def presented(model: Model, record: dict) -> dict:
+    """A record as result.json shows it: each witness with its ``values`` in user variables."""
+    if not record.get("witnesses"):
+        return record
+    witnesses = [{"class": w["class"], "values": user_values(model, w["q"]),
+                  **{k: v for k, v in w.items() if k != "class"}} for w in record["witnesses"]]
+    return {**record, "witnesses": witnesses}
+
+
+def presented_text(model: Model, text: str) -> str:
+    """A stored record's JSON text as result.json shows it (see :func:`presented`)."""
+    if '"witnesses": []' in text or '"witnesses"' not in text:
+        return text
+    return json.dumps(presented(model, json.loads(text)))
 
 
 def iter_document(document: dict, boxes: Iterable[str] | None = None) -> Iterator[str]:
@@ -135,7 +193,11 @@ def iter_document(document: dict, boxes: Iterable[str] | None = None) -> Iterato
 
 
 def write_document(path: str | Path, document: dict) -> None:
-    """Stream a document to a JSON file."""
+    """Stream a document to a JSON file (``-``: to standard output)."""
+    if str(path) == "-":
+        sys.stdout.writelines(iter_document(document))
+        sys.stdout.flush()
+        return
     with open(path, "w", encoding="utf-8") as out:
         out.writelines(iter_document(document))
 
@@ -144,3 +206,21 @@ def read_document(path: str | Path) -> dict:
     """Read a document written by :func:`write_document`."""
     with open(path, encoding="utf-8") as source:
         return json.load(source)
+
+
+class ResultError(ValueError):
+    """A file that is not a result this singmap can read; ``str(err)`` is ``"<path>: <why>"``."""
+
+
+def load_result(path: str | Path) -> dict:
+    """A result document of the current format from a file (ResultError if it is not one)."""
+    try:
+        document = read_document(path)
+    except json.JSONDecodeError as err:
+        raise ResultError(f"{path}: not a JSON document ({err})") from None
+    if not isinstance(document, dict) or not isinstance(document.get("boxes"), list):
+        raise ResultError(f"{path}: not a singmap result (no 'boxes' list)")
+    if document.get("format_version") != FORMAT_VERSION:
+        raise ResultError(f"{path}: result format {document.get('format_version', 1)}, this "
+                          f"singmap reads format {FORMAT_VERSION}: run classify or solve again")
+    return document

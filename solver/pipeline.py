@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -113,16 +113,18 @@ def classify(
     limits: Limits | None = None,
     show_progress: bool = False,
 ) -> dict:
-    """The result document: the forward and inverse singularity boxes, each one classified."""
+    """The result document: the forward and inverse singularity boxes, each one classified;
+    ``limits.max_seconds`` bounds solving and classifying together."""
     started = time.monotonic()
+    limits = limits or Limits()
     systems = _build_systems(model, SYSTEMS["singular"])
     processes = processes or os.cpu_count() or 1
     with _executor(model, tuple(systems), sigma, True, processes) as executor:
         records, solve_stats = _solve_systems(
-            executor, model, systems, sigma, limits or Limits(), processes, show_progress
+            executor, model, systems, sigma, limits, processes, show_progress
         )
         records, classify_stats = _classify_records(
-            executor, records, refine_floor, processes, show_progress
+            executor, records, refine_floor, processes, show_progress, _deadline(started, limits)
         )
     stats = {
         "seconds": time.monotonic() - started,
@@ -130,7 +132,10 @@ def classify(
         "solve": solve_stats,
         "classify": classify_stats,
     }
-    return result_document(model, sort_records(model, records), stats, sigma)
+    options = {"sigma": sigma, "classify": True, "max_boxes": limits.max_boxes,
+               "max_seconds": limits.max_seconds, "refine_floor": refine_floor}
+    complete = solve_stats["complete"] and not classify_stats["unclassified_boxes"]
+    return result_document(model, sort_records(model, records), stats, options, complete)
 
 
 def _init_worker(mechanism: dict, sources: tuple[str, ...], sigma: float, classify: bool) -> None:
@@ -205,10 +210,13 @@ def _solve_systems(
     started = time.monotonic()
     records: list[dict] = []
     per_source = {}
+    deadline = _deadline(started, limits)
     for source, system in systems.items():
         progress = Progress(f"solve {source}", show_progress)
+        left = None if deadline is None else max(0.0, deadline - time.monotonic())
         solutions, open_boxes, stats = _pave(
-            executor, source, system.initial_box, sigma, limits, processes, progress
+            executor, source, system.initial_box, sigma,
+            Limits(max_boxes=limits.max_boxes, max_seconds=left), processes, progress
         )
         records += records_from_boxes(model, system, solutions)
         per_source[source] = {**stats, "solution_boxes": len(solutions), "open_boxes": open_boxes}
@@ -275,25 +283,41 @@ def _classify_records(
     refine_floor: float | None,
     processes: int,
     show_progress: bool,
+    deadline: float | None = None,
 ) -> tuple[list[dict], dict]:
-    """Classify records in chunks spread over the executor's processes."""
+    """Classify records in chunks spread over the executor's processes; chunks not started by
+    ``deadline`` (a ``time.monotonic()`` value) are left unclassified."""
     started = time.monotonic()
     progress = Progress("classify", show_progress)
     size = max(1, min(32, math.ceil(len(records) / (8 * processes))))
-    futures = [
-        executor.submit(_classify_task, records[k : k + size], refine_floor)
-        for k in range(0, len(records), size)
-    ]
+    chunks = iter([records[k : k + size] for k in range(0, len(records), size)])
+    running: deque[Future] = deque()
     classified: list[dict] = []
-    for k, future in enumerate(futures):
-        classified += future.result()
-        progress.update(min(len(records), (k + 1) * size), len(records))
+    while True:
+        while len(running) < 2 * processes and (deadline is None or time.monotonic() < deadline):
+            chunk = next(chunks, None)
+            if chunk is None:
+                break
+            running.append(executor.submit(_classify_task, chunk, refine_floor))
+        if not running:
+            break
+        classified += running.popleft().result()
+        progress.update(min(len(classified), len(records)), len(records))
+    unclassified = [record for chunk in chunks for record in chunk]
     stats = _sum_stats(r["stats"] for r in classified)
+    stats["unclassified_boxes"] = len(unclassified)
     stats["cpu_seconds"] = stats.pop("seconds", 0.0)
     stats["decided_by_certificates"] = sum(stats.get(m, 0) for m in CHEAP_METHODS)
     stats["seconds"] = time.monotonic() - started
     progress.finish(f"{len(records)} boxes classified into {len(classified)}")
-    return classified, stats
+    return classified + unclassified, stats
+
+
+def _deadline(started: float, limits: Limits) -> float | None:
+    """The ``time.monotonic()`` by which a run started at ``started`` must end (None: no limit)."""
+    if limits.max_seconds is None:
+        return None
+    return started + limits.max_seconds
 
 
 def _sum_stats(dicts: Iterable[dict]) -> dict:

@@ -38,7 +38,7 @@ def test_solve_writes_boxes_and_stats(tmp_path):
     out = tmp_path / "boxes.json"
     assert main(["solve", str(VIVIANI), "--sigma", "0.1", "-o", str(out), "--processes", "1"]) == 0
     document = json.loads(out.read_text())
-    assert document["mechanism"] == "viviani" and document["sigma"] == 0.1
+    assert document["mechanism"]["name"] == "viviani" and document["sigma"] == 0.1
     assert document["boxes"] and {"source", "intervals", "cs", "xi"} <= set(document["boxes"][0])
     assert {"seconds", "boxes_processed", "lps"} <= set(document["stats"])
     assert document["summary"]["by_source"] == {"config": len(document["boxes"])}
@@ -77,7 +77,7 @@ def test_classify_finds_the_four_bars_dead_points(tmp_path):
 def test_limits_stop_a_run_and_say_so(tmp_path):
     out = tmp_path / "boxes.json"
     argv = ["solve", str(EXAMPLES / "planar_2dof.json"), "--sigma", "0.05", "-o", str(out)]
-    assert main([*argv, "--max-boxes", "50", "--processes", "1"]) == 0
+    assert main([*argv, "--max-boxes", "50", "--processes", "1"]) == 3
     stats = json.loads(out.read_text())["stats"]
     assert not stats["complete"] and stats["open_boxes"] > 0
     assert stats["boxes_processed"] <= 50
