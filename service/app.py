@@ -1,4 +1,5 @@
-"""The FastAPI app: ``/v1/jobs`` (submit, poll, boxes, result, cancel) and ``/healthz``.
+"""The FastAPI app: ``/v1/jobs`` (submit, poll, boxes, result, view, cancel), the job list at
+``/``, ``/healthz``, and ``/docs`` served with its own assets (fastapi-offline: no CDN).
 
 ``uvicorn service.app:app`` serves it with settings from the environment; tests and
 ``singmap serve`` build their own with :func:`create_app`.
@@ -12,16 +13,19 @@ import time
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, HTTPException, Query, Request, Response
-from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.responses import HTMLResponse, JSONResponse, StreamingResponse
+from fastapi_offline import FastAPIOffline
 from redis.exceptions import RedisError
 
 from service.config import Settings
 from service.errors import mechanism_invalid
 from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
+from service.pages import index_page, job_page
 from service.security import BodyLimit, require_token
 from service.store import TERMINAL, JobStore, connect
 from service.views import WITH_BOXES, job_info, result_stream
 from solver.classes import TYPES, as_class
+from solver.export import csv_lines
 from solver.model import MechanismError
 from worker.context import build_context
 from worker.prepave import initial_tasks
@@ -88,15 +92,20 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
     return JobAccepted(id=job_id, status=status)
 
 
-@router.get("/jobs", response_model=JobList)
-def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
-    """The newest jobs first."""
+def newest_jobs(store: JobStore, limit: int) -> list[JobInfo]:
+    """The newest jobs' infos, skipping any that expired meanwhile."""
     jobs = []
     for job_id in store.job_ids(limit):
         job = store.job(job_id)
         if job is not None:
             jobs.append(job_info(store, job_id, job))
-    return JobList(jobs=jobs)
+    return jobs
+
+
+@router.get("/jobs", response_model=JobList)
+def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
+    """The newest jobs first."""
+    return JobList(jobs=newest_jobs(store, limit))
 
 
 @router.get("/jobs/{job_id}", response_model=JobInfo)
@@ -115,7 +124,10 @@ def cancel(job_id: str, store: Store) -> JobInfo:
     return job_info(store, job_id, stored_job(store, job_id))
 
 
-@router.get("/jobs/{job_id}/boxes", response_model=BoxPage)
+@router.get("/jobs/{job_id}/boxes", response_model=BoxPage,
+            responses={200: {"content": {"text/csv": {}},
+                             "description": "JSON, or with Accept: text/csv the page as CSV "
+                                            "(solver.export columns) and the next page in Link"}})
 def boxes(
     job_id: str,
     request: Request,
@@ -128,7 +140,7 @@ def boxes(
 ) -> BoxPage:
     """Box records in a stable order, one page at a time; filters combine (a page may then be
     shorter than ``limit``, and ``next`` is still right)."""
-    stored_job(store, job_id)
+    job = stored_job(store, job_id)
     filters = [(kind, class_value(value, kind)) for kind, value in
                (("confirmed", confirmed), ("candidate", candidate)) if value]
     filters += [("source", source)] if source else []  # the first filter picks the index
@@ -138,6 +150,10 @@ def boxes(
     next_url = None
     if next_cursor is not None:
         next_url = str(request.url.include_query_params(cursor=next_cursor))
+    if "text/csv" in request.headers.get("accept", ""):
+        headers = {"Link": f'<{next_url}>; rel="next"'} if next_url else {}
+        text = "".join(csv_lines(json.loads(job["mechanism"]), records))
+        return Response(text, media_type="text/csv", headers=headers)
     return BoxPage(boxes=records, cursor=next_cursor, next=next_url)
 
 
@@ -154,17 +170,29 @@ def _matches(record: dict, kind: str, value: str) -> bool:
 @router.get("/jobs/{job_id}/result", responses={200: {"content": {"application/json": {}}}})
 def result(job_id: str, store: Store) -> StreamingResponse:
     """The whole result in the CLI's result.json format, streamed. 409 until the job ends."""
+    job = ended_with_boxes(store, job_id, "result")
+    return StreamingResponse(result_stream(store, job_id, job), media_type="application/json")
+
+
+def ended_with_boxes(store: JobStore, job_id: str, what: str) -> dict[str, str]:
+    """A job that has ended with boxes (done or truncated), or 404 / 409."""
     job = stored_job(store, job_id)
     if job["status"] not in WITH_BOXES:
-        raise HTTPException(409, f"job '{job_id}' is {job['status']}; the result is there "
+        raise HTTPException(409, f"job '{job_id}' is {job['status']}; the {what} is there "
                                  "once it is done or truncated")
-    return StreamingResponse(result_stream(store, job_id, job), media_type="application/json")
+    return job
+
+
+@router.get("/jobs/{job_id}/view", response_class=HTMLResponse)
+def view(job_id: str, store: Store) -> HTMLResponse:
+    """The interactive page of the job's boxes (as ``singmap view``). 409 until the job ends."""
+    return HTMLResponse(job_page(store, job_id, ended_with_boxes(store, job_id, "page")))
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The app for ``settings`` (default: from the environment)."""
     settings = settings or Settings.from_env()
-    app = FastAPI(
+    app = FastAPIOffline(
         title="singmap",
         version="1",
         summary="Singularity sets of robot manipulators, classified into Zlatanov's 21 classes.",
@@ -172,6 +200,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.store = JobStore(connect(settings.redis_url), settings)
     app.include_router(router)
+
+    @app.get("/", response_class=HTMLResponse, dependencies=[Depends(require_token)])
+    def index(limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> HTMLResponse:
+        """The newest jobs, with links to their status, page, result and boxes."""
+        return HTMLResponse(index_page(newest_jobs(app.state.store, limit)))
 
     @app.get("/healthz", response_model=Health, responses={503: {"description": "No Redis"}})
     def healthz() -> Health | JSONResponse:

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from pathlib import Path
+from typing import BinaryIO
 
 import httpx
 
 from solver.progress import Progress
 
 POLL_SECONDS = 1.0
+DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
 ENDED = ("done", "failed", "cancelled", "truncated")
 
 
@@ -30,9 +33,18 @@ def serve(host: str = "127.0.0.1", port: int = 8000) -> None:
 
 
 def run_workers(processes: int | None = None, redis_url: str | None = None) -> int:
-    """Run ``processes`` worker processes (default: one per core) against ``redis_url``."""
+    """Run ``processes`` worker processes (default: one per core) against ``redis_url``;
+    ServiceError at once if Redis cannot be reached."""
+    from redis import Redis
+    from redis.exceptions import RedisError
+
     from worker.main import run_pool
 
+    url = redis_url or os.environ.get("REDIS_URL", DEFAULT_REDIS_URL)
+    try:
+        Redis.from_url(url, socket_connect_timeout=5).ping()
+    except RedisError as err:
+        raise ServiceError("REDIS_URL", f"cannot reach Redis: {err}") from None
     env = dict(os.environ)
     if redis_url:
         env["REDIS_URL"] = redis_url
@@ -40,29 +52,41 @@ def run_workers(processes: int | None = None, redis_url: str | None = None) -> i
 
 
 def submit(path: str | Path, url: str, wait: bool = False, output: str | Path = "result.json",
-           token: str | None = None, options: dict | None = None) -> str:
-    """POST a mechanism file as a job; with ``wait``, poll with a progress bar and write the
-    result document to ``output``. Returns the job id; raises ServiceError on refusal/failure."""
+           token: str | None = None, options: dict | None = None) -> int:
+    """POST a mechanism file as a job; with ``wait``, poll with a progress bar, write the result
+    document to ``output`` (``-``: standard output) and print what it holds. Returns the exit
+    status of the result (solver.report.exit_status; 0 without ``wait``); raises ServiceError on
+    refusal or failure."""
+    from solver.report import exit_status, paragraph
+
     mechanism = json.loads(Path(path).read_text())
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     with httpx.Client(base_url=url, headers=headers, timeout=60.0) as http:
         answer = _call(http, "POST", "/v1/jobs", json={"mechanism": mechanism,
                                                        "options": options or {}})
         job_id, location = answer.json()["id"], answer.headers["location"]
-        print(f"singmap: job {job_id} accepted: {url.rstrip('/')}{location}")
+        print(f"singmap: job {job_id} accepted: {url.rstrip('/')}{location}", file=sys.stderr)
         if not wait:
-            return job_id
+            return 0
         info = _poll(http, location)
         if info["status"] not in ("done", "truncated"):
             raise ServiceError(f"{url.rstrip('/')}{location}",
                                f"job {info['status']}: {info.get('error') or 'no result'}")
-        with http.stream("GET", f"{location}/result") as result, open(output, "wb") as out:
+        with http.stream("GET", f"{location}/result") as result, _opened(output) as out:
             _check(result, f"{location}/result")
             for chunk in result.iter_bytes():
                 out.write(chunk)
-        print(f"singmap: job {info['status']}: {info['progress']['boxes_found']} boxes, "
-              f"wrote {output}")
-    return job_id
+        print(f"singmap: job {info['status']}, wrote {output}", file=sys.stderr)
+        print(paragraph(info["mechanism"], info["summary"], info["complete"], info["warnings"],
+                        info["progress"]["elapsed_seconds"]), file=sys.stderr)
+    return exit_status(info["complete"], info["warnings"])
+
+
+def _opened(output: str | Path) -> BinaryIO:
+    """The binary file to write a result to; standard output (kept open) for ``-``."""
+    if str(output) == "-":
+        return os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    return open(output, "wb")
 
 
 def _poll(http: httpx.Client, location: str) -> dict:

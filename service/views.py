@@ -96,17 +96,27 @@ def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
     )
 
 
-def result_stream(store: JobStore, job_id: str, job: dict[str, str]) -> Iterator[str]:
-    """The job's result.json (solver.io.result_document), its boxes streamed from Redis in the
-    CLI's order (each witness given its values in the mechanism's variables on the way)."""
+def result_header(store: JobStore, job_id: str, job: dict[str, str]) -> tuple[dict, Model]:
+    """An ended job's result document without its boxes (solver.io.result_document), and its
+    model."""
     info = job_info(store, job_id, job)
     stats = {"seconds": info.progress.elapsed_seconds, "service": info.progress.model_dump()}
     model = model_of(job)
     document = result_document(model, [], stats, info.options.model_dump(),
                                job["status"] == "done", configuration_of(job, info.summary),
                                info.summary)
-    records = (presented_text(model, text) for text in store.ordered_records(job_id))
-    return joined(iter_document(document, records))
+    return document, model
+
+
+def presented_records(store: JobStore, job_id: str, model: Model) -> Iterator[str]:
+    """The job's records in the CLI's order, as result.json shows them (witness values)."""
+    return (presented_text(model, text) for text in store.ordered_records(job_id))
+
+
+def result_stream(store: JobStore, job_id: str, job: dict[str, str]) -> Iterator[str]:
+    """The job's result.json, its boxes streamed from Redis in the CLI's order."""
+    document, model = result_header(store, job_id, job)
+    return joined(iter_document(document, presented_records(store, job_id, model)))
 
 
 def joined(chunks: Iterator[str], size: int = STREAM_CHUNK) -> Iterator[str]:

@@ -25,7 +25,9 @@ def test_classified_job_equals_pipeline(client, fleet):
     assert served.keys() == document.keys()
     assert [comparable(b) for b in served["boxes"]] == [comparable(b) for b in document["boxes"]]
     assert served["summary"] == document["summary"] == info["summary"]
-    assert (served["mechanism"], served["sigma"]) == (document["mechanism"], document["sigma"])
+    header = [key for key in document if key not in ("boxes", "stats")]
+    assert {k: served[k] for k in header} == {k: document[k] for k in header}
+    assert served["complete"] and served["warnings"] == [] and info["complete"]
 
 
 def test_refined_job_equals_pipeline(client, fleet):
