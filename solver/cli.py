@@ -160,9 +160,13 @@ def _load_model(path: Path) -> Model:
     return compile_mechanism(load_mechanism(path))
 
 
-def _limits(args: argparse.Namespace) -> Limits:
-    """The paver limits of the options."""
-    return Limits(max_boxes=args.max_boxes, max_seconds=args.max_seconds)
+def _limits(args: argparse.Namespace, started: float) -> Limits:
+    """The run's limits: ``--max-boxes``, and what is left of ``--max-seconds`` since the
+    command started at ``started`` (``time.monotonic()``)."""
+    if args.max_seconds is None:
+        return Limits(max_boxes=args.max_boxes)
+    left = max(0.0, args.max_seconds - (time.monotonic() - started))
+    return Limits(max_boxes=args.max_boxes, max_seconds=left)
 
 
 def check_output(path: Path, option: str = "--output") -> None:
@@ -182,9 +186,9 @@ def _configuration(model: Model, args: argparse.Namespace, started: float) -> bo
     """Whether the mechanism assembles in its ranges, within what is left of --max-seconds."""
     from solver.report import CONFIGURATION_CHECK_SECONDS, finds_configuration
 
-    seconds = CONFIGURATION_CHECK_SECONDS
-    if args.max_seconds is not None:
-        seconds = min(seconds, max(0.1, args.max_seconds - (time.monotonic() - started)))
+    left = _limits(args, started).max_seconds
+    seconds = CONFIGURATION_CHECK_SECONDS if left is None else min(CONFIGURATION_CHECK_SECONDS,
+                                                                   max(0.1, left))
     return finds_configuration(model, args.sigma, seconds)
 
 
@@ -196,7 +200,8 @@ def _run_solve(args: argparse.Namespace) -> int:
     check_output(args.output)
     model = _load_model(args.mechanism)
     records, stats = pipeline.solve(
-        model, args.system, args.sigma, _limits(args), args.processes, show_progress=True
+        model, args.system, args.sigma, _limits(args, started), args.processes,
+        show_progress=True
     )
     configuration = None
     if not records and stats["complete"]:
@@ -205,7 +210,7 @@ def _run_solve(args: argparse.Namespace) -> int:
                "max_seconds": args.max_seconds}
     document = io.result_document(model, records, stats, options, stats["complete"],
                                   configuration)
-    return _finish(args.output, document, configuration)
+    return _finish(args.output, document, configuration, started)
 
 
 def _run_classify(args: argparse.Namespace) -> int:
@@ -216,25 +221,28 @@ def _run_classify(args: argparse.Namespace) -> int:
     check_output(args.output)
     model = _load_model(args.mechanism)
     document = pipeline.classify(
-        model, args.sigma, args.processes, args.refine_floor, _limits(args), show_progress=True
+        model, args.sigma, args.processes, args.refine_floor, _limits(args, started),
+        show_progress=True
     )
+    document["options"]["max_seconds"] = args.max_seconds  # the user's, not what was left
     configuration = None
     if not document["boxes"] and document["complete"]:
         configuration = _configuration(model, args, started)
         document = io.result_document(model, [], document["stats"], document["options"], True,
                                       configuration)
-    return _finish(args.output, document, configuration)
+    return _finish(args.output, document, configuration, started)
 
 
-def _finish(output: Path, document: dict, configuration: bool | None) -> int:
-    """Write a result, tell the user what it holds; the exit status of the result."""
+def _finish(output: Path, document: dict, configuration: bool | None, started: float) -> int:
+    """Write a result, tell the user what it holds (with the command's time since
+    ``started``); the exit status of the result."""
     from solver import io
     from solver.report import paragraph
 
     io.write_document(output, document)
     print(f"singmap: wrote {output}", file=sys.stderr)
     print(paragraph(document["mechanism"]["name"], document["summary"], document["complete"],
-                    document["warnings"], document["stats"]["seconds"], configuration),
+                    document["warnings"], time.monotonic() - started, configuration),
           file=sys.stderr)
     return document["exit_status"]
 

@@ -8,7 +8,7 @@ light colours.  Grey marks boxes with several possible classes, black boxes with
 
 from __future__ import annotations
 
-from solver.classes import Class
+from solver.classes import CLASSES, Class
 from solver.legend import class_label
 
 CLASS_COLOURS: dict[Class, str] = {
@@ -37,6 +37,7 @@ CLASS_COLOURS: dict[Class, str] = {
 SEVERAL = "#BBBBBB"
 NONE_LEFT = "#000000"
 SOURCE_COLOURS = {"config": "#4B4B4B", "forward": "#3A5BA0", "inverse": "#A03A5B"}
+CLASS_PLACES = {class_label(c): k for k, c in enumerate(CLASSES)}
 
 
 def box_category(record: dict) -> tuple[str, str, bool]:
@@ -55,3 +56,9 @@ def box_category(record: dict) -> tuple[str, str, bool]:
     if candidates:
         return "several classes possible", SEVERAL, False
     return "no class left", NONE_LEFT, False
+
+
+def category_order(category: tuple[str, str, bool]) -> tuple[int, str, bool]:
+    """Legend order of a box category: classes in table order, then the rest by label."""
+    label, _, confirmed = category
+    return CLASS_PLACES.get(label, len(CLASS_PLACES)), label, not confirmed

@@ -244,7 +244,8 @@ def _pave(
     totals: Counter = Counter()
     solutions = [np.empty((0, *box.shape))]
     open_boxes = 0
-    first = Limits(max_boxes=_min_defined(PREPAVE_BOXES * processes, limits.max_boxes))
+    first = Limits(max_boxes=_min_defined(PREPAVE_BOXES * processes, limits.max_boxes),
+                   max_seconds=limits.max_seconds)
     running = {executor.submit(_pave_task, source, box[None], sigma, first): first.max_boxes}
     while running:
         done, _ = wait(running, return_when=FIRST_COMPLETED)

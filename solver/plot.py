@@ -17,7 +17,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from solver.io import ResultError
 from solver.legend import TYPE_MEANINGS
-from solver.palette import box_category
+from solver.palette import box_category, category_order
 
 CUBE_FACES = np.array(
     [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
@@ -72,10 +72,10 @@ def plot_result(document: dict, boxes: list[dict], axes: list[str], output: str 
     FigureCanvasAgg(figure)
     plot = figure.add_subplot(projection="3d" if len(axes) == 3 else None)
     handles = []
-    for label, colour, confirmed in sorted(groups, key=lambda g: (g[0].startswith("("), g)):
+    for label, colour, confirmed in sorted(groups, key=category_order):
         group = groups[label, colour, confirmed]
         _draw_boxes(plot, box_ranges(group, axes), colour, confirmed)
-        mark = "" if confirmed else ", not confirmed"
+        mark = "" if confirmed or not label.startswith("(") else ", not confirmed"
         handles.append(Patch(label=f"{label}: {len(group)}{mark}", **_style(colour, confirmed)))
     every = box_ranges(boxes, axes)
     for i, name in enumerate(axes):

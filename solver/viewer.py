@@ -13,7 +13,7 @@ from functools import cache
 
 from solver.export import variable_names
 from solver.legend import class_label
-from solver.palette import box_category
+from solver.palette import box_category, category_order
 
 SCRIPT = """
 const D = JSON.parse(document.getElementById("singmap-data").textContent);
@@ -129,7 +129,8 @@ def page_data(document: dict, boxes: list[dict]) -> dict:
         "hi": hi,
         "text": text,
         "groups": [{"label": label, "colour": colour, "confirmed": confirmed, "boxes": members}
-                   for (label, colour, confirmed), members in sorted(groups.items())],
+                   for (label, colour, confirmed), members in
+                   sorted(groups.items(), key=lambda item: category_order(item[0]))],
     }
 
 
