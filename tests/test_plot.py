@@ -8,43 +8,23 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
 from matplotlib.image import imread
+from result_support import RI_IO, RI_RO_IIM, RO_II, fourbar_result_file, record
 from service_support import ROOT
 
-from solver import io
 from solver.classes import CLASSES
 from solver.cli import main
-from solver.model import compile_mechanism, load_mechanism
 from solver.palette import CLASS_COLOURS, NONE_LEFT, SEVERAL
-
-RI_IO, RO_II, RI_RO_IIM = ("RI", "IO"), ("RO", "II"), ("RI", "RO", "IIM")
-
-
-def record(t1: tuple[float, float], t3: tuple[float, float], candidates, confirmed) -> dict:
-    """A classified box of the four-bar over the given t1, t3 ranges (t2 near 0)."""
-    intervals = {"t1": list(t1), "t2": [-0.1, 0.1], "t3": list(t3)}
-    cs = {}
-    for name, (lo, hi) in intervals.items():
-        cs[f"cos({name})"] = sorted([float(np.cos(lo)), float(np.cos(hi))])
-        cs[f"sin({name})"] = sorted([float(np.sin(lo)), float(np.sin(hi))])
-    return {"source": "inverse", "intervals": intervals, "cs": cs, "xi": {}, "tests": {},
-            "candidates": [list(c) for c in candidates], "confirmed": [list(c) for c in confirmed],
-            "witnesses": []}
 
 
 @pytest.fixture
 def drawn(tmp_path):
     """A result of four large boxes: two confirmed classes, an ambiguous box, a possible class."""
-    model = compile_mechanism(load_mechanism(ROOT / "examples" / "fourbar.json"))
-    boxes = [
+    return fourbar_result_file(tmp_path / "result.json", [
         record((-3, -1), (-3, -1), [RI_IO], [RI_IO]),
         record((1, 3), (1, 3), [RO_II], [RO_II]),
         record((-3, -1), (1, 3), [RI_IO, RO_II], []),
         record((1, 3), (-3, -1), [RI_RO_IIM], []),
-    ]
-    document = io.result_document(model, boxes, {"seconds": 0.0}, {"sigma": 0.1}, True)
-    path = tmp_path / "result.json"
-    io.write_document(path, document)
-    return path
+    ])
 
 
 def pixels(path) -> dict[tuple[int, int, int], int]:
