@@ -74,3 +74,13 @@ def test_submit_reports_refusals(stack, tmp_path):
         submit(bad, stack, token="tok")
     with pytest.raises(ServiceError, match="cannot reach"):
         submit(bad, f"http://127.0.0.1:{free_port()}")
+
+
+def test_submit_wait_exits_3_on_a_truncated_job(stack, tmp_path, capsys):
+    output = tmp_path / "result.json"
+    status = submit(ROOT / "examples" / "planar_2dof.json", stack, wait=True, output=output,
+                    token="tok", options={"sigma": 0.1, "max_seconds": 1})
+    served = json.loads(output.read_text())
+    assert status == 3 and served["complete"] is False and served["exit_status"] == 3
+    assert [w["code"] for w in served["warnings"]] == ["truncated"]
+    assert "INCOMPLETE" in capsys.readouterr().err

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import csv
+import io
+
 from service_support import all_boxes, box_set, comparable, mechanism, submit, wait_until
 
 from solver import pipeline
+from solver.export import csv_lines
 from solver.model import compile_mechanism, load_mechanism
 
 
@@ -149,3 +153,17 @@ def test_job_without_singularities_is_done_at_once(client):
     job_id = response.json()["id"]
     assert client.get(f"/v1/jobs/{job_id}").json()["summary"]["boxes"] == 0
     assert client.get(f"/v1/jobs/{job_id}/result").json()["boxes"] == []
+
+
+def test_boxes_as_csv_are_the_export_of_the_same_page(client, fleet):
+    fleet.start(1)
+    job_id = submit(client, mechanism("fourbar"), sigma=0.1)
+    assert wait_until(client, job_id)["status"] == "done"
+    url = f"/v1/jobs/{job_id}/boxes"
+    page = client.get(url, params={"limit": 3}).json()
+    answer = client.get(url, params={"limit": 3}, headers={"Accept": "text/csv"})
+    assert answer.status_code == 200 and answer.headers["content-type"].startswith("text/csv")
+    assert answer.text == "".join(csv_lines(mechanism("fourbar"), page["boxes"]))
+    assert answer.headers["link"] == f'<{page["next"]}>; rel="next"'
+    rows = list(csv.DictReader(io.StringIO(answer.text)))
+    assert [r["candidates"] for r in rows] == ["RI,IO"] * 3
