@@ -1,4 +1,4 @@
-"""Weyl certificates: proofs that a matrix keeps full rank over a whole box (THEORY.md §6).
+"""Weyl certificates: proofs that a matrix keeps full rank over a whole box (docs/theory.md §7).
 
 For ``q`` in a box with centre ``q0``, ``sigma_d(M(q)) >= sigma_d(M(q0)) - ||M(q) - M(q0)||_2``
 (Weyl), and ``||M(q) - M(q0)||_2 <= ||D||_2 <= ||D||_F`` for the entrywise bound

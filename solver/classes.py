@@ -1,9 +1,9 @@
 """Zlatanov's six singularity types and the 21 classes, derived from the rank conditions.
 
-THEORY.md §2: with ``r = rank L``, ``rI = rank L_I``, ``rO = rank L_O``, ``rP = rank L_P`` the
-types are rank inequalities; a *class* is the set of types holding at a configuration, written as
-a tuple of type names in ``TYPES`` order.  The classes are not typed in: they are the type sets of
-all feasible rank tuples.
+docs/theory.md §2-3: with ``r = rank L``, ``rI = rank L_I``, ``rO = rank L_O``,
+``rP = rank L_P`` the types are rank inequalities; a *class* is the set of types holding at a
+configuration, written as a tuple of type names in ``TYPES`` order.  The classes are not typed
+in: they are the type sets of all feasible rank tuples.
 
 Feasible rank tuples.  Let ``P``, ``A``, ``B`` be the column spaces of the passive, output and
 input columns of ``L`` (``N - n``, ``n`` and ``n`` columns).  Then ``rP = dim P``,
@@ -27,7 +27,7 @@ Class = tuple[str, ...]
 
 
 def types_of_ranks(N: int, n: int, r: int, rI: int, rO: int, rP: int) -> frozenset[str]:
-    """The singularity types holding at a configuration with the given ranks (THEORY.md §2)."""
+    """The singularity types holding at a configuration with the given ranks (docs/theory.md §2)."""
     holds = {
         "RI": rO < rP + n,
         "RO": rI < rP + n,
@@ -62,7 +62,8 @@ def feasible_ranks(N: int, n: int) -> list[Ranks]:
 
 
 def table_position(cls: Class) -> tuple[int, int]:
-    """Row and column (1-based) of a class in THEORY.md's table: bit masks of its R and I parts."""
+    """Row and column (1-based) of a class in the table of docs/theory.md §3: bit masks of its
+    R and I parts."""
     row = sum(1 << i for i, t in enumerate(R_PART) if t in cls)
     col = sum(1 << i for i, t in enumerate(I_PART) if t in cls)
     return row, col

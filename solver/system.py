@@ -1,4 +1,4 @@
-"""The expanded form of a quadratic system (THEORY.md §4.1).
+"""The expanded form of a quadratic system (docs/theory.md §7).
 
 ``Lambda(x) = A x - b = 0`` plus the definitions ``x_k = x_i**2`` (``squares``) and
 ``x_k = x_i * x_j`` (``products``).  The first ``n_y`` variables are the *y* variables of the

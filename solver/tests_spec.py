@@ -1,4 +1,4 @@
-"""The classification tests T1..T8 and their combinations as kernel systems (THEORY.md §3).
+"""The classification tests T1..T8 and their combinations as kernel systems (docs/theory.md §4).
 
 A test is named by its basic parts joined with ``+`` (``"T7+T8"``).  Each basic test is a set of
 kernel conditions plus a property ``P_T`` of the configurations where it has a solution, written

@@ -2,7 +2,8 @@
 
 Newton here is Gauss-Newton with minimal-norm least-squares steps on an ``ExpandedSystem``'s
 ``residual``/``jacobian``; from a start near the solution set it lands on a nearby solution.
-Finding a point only ever shows "non-empty" (THEORY.md §3), so nothing here needs to be complete.
+Finding a point only ever shows "non-empty" (docs/theory.md §4), so nothing here needs to be
+complete.
 """
 
 from __future__ import annotations

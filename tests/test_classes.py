@@ -22,7 +22,7 @@ from solver.tests_spec import (
     spec,
 )
 
-# THEORY.md §2's table: for each row (R-part), the columns (I-part) marked Y.
+# The table of docs/theory.md §3: for each row (R-part), the columns (I-part) marked Y.
 TABLE = {
     1: {1},
     2: {2},

@@ -3,7 +3,7 @@ the paper's test outcomes, and the classes it reports, confirmed by witnesses.
 
 The whole singularity set takes long to classify, so the test classifies windows of
 ``examples/planar_2dof.json`` (ranges on tA, tD, x and y) around the special configurations of
-THEORY.md §5, each window holding the curves that meet there (docs/paper-example.md):
+docs/paper-example.md, each window holding the curves that meet there (docs/paper-example.md):
 
 * ``crossing`` - where a forward (green) and an inverse (red) curve cross at tD != pi;
 * ``cyan`` - the cyan curve on the red surface: tD = pi (C on A), tA = 0, y != 0;

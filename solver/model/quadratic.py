@@ -1,4 +1,4 @@
-"""Quadratization and expansion (THEORY.md §4.1): polynomials -> ``A x = b`` plus definitions.
+"""Quadratization and expansion (docs/theory.md §7): polynomials -> ``A x = b`` plus definitions.
 
 Monomials of degree > 2 are reduced greedily: the pair of factors shared by the most such
 monomials (preferring pairs that are needed as degree-2 monomials anyway) becomes a product

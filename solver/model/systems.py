@@ -1,4 +1,4 @@
-"""``build_system``: "Phi(q) = 0 plus kernel conditions" (THEORY.md §3) as an ExpandedSystem."""
+"""``build_system``: "Phi(q) = 0 plus kernel conditions" (docs/theory.md §4), expanded."""
 
 from __future__ import annotations
 
