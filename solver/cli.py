@@ -1,4 +1,4 @@
-"""The ``singmap`` command line: solve, classify, plot, and the service's serve/worker/submit."""
+"""The ``singmap`` command line: solve, classify, plot, view, export; serve, worker, submit."""
 
 from __future__ import annotations
 
