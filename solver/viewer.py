@@ -15,6 +15,8 @@ from solver.export import variable_names
 from solver.legend import class_label
 from solver.palette import box_category, category_order
 
+DIGITS = 6  # decimals of the drawn bounds: far below a pixel, and a smaller page
+
 SCRIPT = """
 const D = JSON.parse(document.getElementById("singmap-data").textContent);
 const CUBE = [[0,1,3],[0,3,2],[4,5,7],[4,7,6],[0,1,5],[0,5,4],[2,3,7],[2,7,6],
@@ -116,8 +118,8 @@ def page_data(document: dict, boxes: list[dict]) -> dict:
     lo, hi, text = [], [], []
     for k, record in enumerate(boxes):
         ranges = {**record["intervals"], **record["cs"]}
-        lo.append([ranges[n][0] for n in names])
-        hi.append([ranges[n][1] for n in names])
+        lo.append([round(ranges[n][0], DIGITS) for n in names])
+        hi.append([round(ranges[n][1], DIGITS) for n in names])
         text.append(hover_text(record, mechanism))
         groups.setdefault(box_category(record), []).append(k)
     return {
