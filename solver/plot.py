@@ -111,7 +111,7 @@ def _style(colour: str, confirmed: bool) -> dict:
 
 
 def _draw_boxes(plot: Axes, ranges: np.ndarray, colour: str, confirmed: bool) -> None:
-    """Draw boxes as rectangles (2-D) or shaded cuboids (3-D)."""
+    """Draw boxes as outlined rectangles (2-D) or shaded cuboids (3-D)."""
     style = _style(colour, confirmed)
     lo, width = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
     if ranges.shape[2] == 2:
@@ -119,7 +119,9 @@ def _draw_boxes(plot: Axes, ranges: np.ndarray, colour: str, confirmed: bool) ->
         return
     vertices = lo[:, None] + CUBE_CORNERS * width[:, None]
     faces = vertices[:, CUBE_FACES].reshape(-1, 4, 3)
-    colours = {"facecolors": style.pop("facecolor"), "edgecolors": style.pop("edgecolor")}
+    style.pop("edgecolor")  # thousands of dark outlines would hide the faces' colour
+    face = style.pop("facecolor")
+    colours = {"facecolors": face, "edgecolors": face}
     plot.add_collection3d(
         Poly3DCollection(faces, shade=True, lightsource=LIGHT, **colours, **style)
     )
