@@ -13,6 +13,7 @@ from service_support import ROOT, free_port, mechanism
 import solver
 from solver.cli import main
 from solver.legend import TYPE_MEANINGS
+from solver.report import exit_status, warnings_of
 
 FOURBAR = ROOT / "examples" / "fourbar.json"
 
@@ -187,3 +188,11 @@ def test_version_and_defaults_in_help(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     assert "4 no configuration" in " ".join(capsys.readouterr().out.split())
+
+
+def test_boxes_left_with_no_class_are_a_warning_not_a_failure():
+    summary = {"candidate_sets": [{"candidates": [["RI", "IO"]], "boxes": 5},
+                                  {"candidates": [], "boxes": 2}]}
+    warnings = warnings_of(summary, True, None)
+    assert [w["code"] for w in warnings] == ["no_class"] and "2 box(es)" in warnings[0]["message"]
+    assert exit_status(True, warnings) == 0
