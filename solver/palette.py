@@ -62,3 +62,9 @@ def category_order(category: tuple[str, str, bool]) -> tuple[int, str, bool]:
     """Legend order of a box category: classes in table order, then the rest by label."""
     label, _, confirmed = category
     return CLASS_PLACES.get(label, len(CLASS_PLACES)), label, not confirmed
+
+
+def category_name(category: tuple[str, str, bool]) -> str:
+    """The legend text of a box category: its label, marked when a single class is unconfirmed."""
+    label, _, confirmed = category
+    return label if confirmed or label not in CLASS_PLACES else f"{label}, not confirmed"

@@ -17,7 +17,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from solver.io import ResultError
 from solver.legend import TYPE_MEANINGS
-from solver.palette import box_category, category_order
+from solver.palette import box_category, category_name, category_order
 
 CUBE_FACES = np.array(
     [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
@@ -72,11 +72,11 @@ def plot_result(document: dict, boxes: list[dict], axes: list[str], output: str 
     FigureCanvasAgg(figure)
     plot = figure.add_subplot(projection="3d" if len(axes) == 3 else None)
     handles = []
-    for label, colour, confirmed in sorted(groups, key=category_order):
-        group = groups[label, colour, confirmed]
-        _draw_boxes(plot, box_ranges(group, axes), colour, confirmed)
-        mark = "" if confirmed or not label.startswith("(") else ", not confirmed"
-        handles.append(Patch(label=f"{label}: {len(group)}{mark}", **_style(colour, confirmed)))
+    for category in sorted(groups, key=category_order):
+        _, colour, confirmed = category
+        _draw_boxes(plot, box_ranges(groups[category], axes), colour, confirmed)
+        text = f"{category_name(category)}: {len(groups[category])}"
+        handles.append(Patch(label=text, **_style(colour, confirmed)))
     every = box_ranges(boxes, axes)
     for i, name in enumerate(axes):
         lo, hi = every[:, 0, i].min(), every[:, 1, i].max()

@@ -13,7 +13,7 @@ from functools import cache
 
 from solver.export import variable_names
 from solver.legend import class_label
-from solver.palette import box_category, category_order
+from solver.palette import box_category, category_name, category_order
 
 DIGITS = 6  # decimals of the drawn bounds: far below a pixel, and a smaller page
 
@@ -130,8 +130,9 @@ def page_data(document: dict, boxes: list[dict]) -> dict:
         "lo": lo,
         "hi": hi,
         "text": text,
-        "groups": [{"label": label, "colour": colour, "confirmed": confirmed, "boxes": members}
-                   for (label, colour, confirmed), members in
+        "groups": [{"label": category_name(category), "colour": category[1],
+                    "confirmed": category[2], "boxes": members}
+                   for category, members in
                    sorted(groups.items(), key=lambda item: category_order(item[0]))],
     }
 

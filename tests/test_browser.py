@@ -96,6 +96,7 @@ def test_the_viewer_page_works_offline(offline, tmp_path):
     result = fourbar_result_file(tmp_path / "result.json", [
         record((-3, 3), (-3, 3), [RI_IO], [RI_IO], t2=(-3, 3)),
         record((1, 2), (1, 2), [RO_II], [RO_II]),
+        record((1, 2), (-2, -1), [RI_IO], []),
     ])
     html = tmp_path / "result.html"
     assert main(["view", str(result), "-o", str(html)]) == 0
@@ -104,17 +105,17 @@ def test_the_viewer_page_works_offline(offline, tmp_path):
         page.goto(html.as_uri())
         page.wait_for_function(PLOT_READY)
         drawn = traces(page)
-        assert [t["meta"] for t in drawn] == ["(RI, IO)", "(RO, II)"]
+        assert [t["meta"] for t in drawn] == ["(RI, IO)", "(RI, IO), not confirmed", "(RO, II)"]
         assert all(t["type"] == "mesh3d" and t["vertices"] == 8 for t in drawn)
         assert "candidates: (RI, IO)" in drawn[0]["text"]
         label = hover_centre(page)
         assert "confirmed: (RI, IO)" in label and "t1: [-3.0000, 3.0000] rad" in label, label
         page.uncheck("input[data-group='(RI, IO)']")
-        assert [t["meta"] for t in traces(page)] == ["(RO, II)"]
+        assert [t["meta"] for t in traces(page)] == ["(RI, IO), not confirmed", "(RO, II)"]
         page.check("input[data-group='(RI, IO)']")
         page.select_option("#axis-z", "cos(t3)")
         title = page.evaluate("document.getElementById('plot')._fullLayout.scene.zaxis.title.text")
-        assert title == "cos(t3)" and len(traces(page)) == 2
+        assert title == "cos(t3)" and len(traces(page)) == 3
     assert refused == []
 
 
