@@ -54,7 +54,8 @@ def main() -> None:
     parser.add_argument("--timeout", type=float, default=3600.0)
     args = parser.parse_args()
     head = commit()
-    print("| commit | cores | mechanism | sigma | boxes | solve s | classify s | CPU s | peak RSS MB |")
+    print("| commit | cores | mechanism | sigma | boxes | solve s | classify s | CPU s "
+          "| peak RSS MB |")
     print("|---|---|---|---|---|---|---|---|---|")
     for sigma in args.sigmas:
         r = run(args.mechanism, sigma, args.timeout)

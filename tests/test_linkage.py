@@ -598,7 +598,7 @@ def test_solve_takes_a_linkage_file(tmp_path):
     assert main(["solve", str(LINKAGES / "rssr.json"), "--system", "inverse", "--sigma", "0.2",
                  "-o", str(out), "--processes", "1"]) == 0
     document = json.loads(out.read_text())
-    assert document["mechanism"] == "rssr" and document["boxes"]
+    assert document["mechanism"]["name"] == "rssr" and document["boxes"]
     assert {"t", "psi"} == set(document["boxes"][0]["intervals"])
 
 
