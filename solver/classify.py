@@ -3,7 +3,7 @@
 A box starts with every class realisable for the model's ``(N, n)`` (all 21 for large enough
 sizes; see ``solver.classes``).  The schedule is walked in order; a test is run only if it could
 still remove a candidate and is not already known to be non-empty (a confirmed class or a test
-with a found point implies its property).  Outcomes (THEORY.md §3):
+with a found point implies its property).  Outcomes (docs/theory.md §4, §6):
 
 * ``E`` only from a complete method: a Weyl certificate that one of its kernel conditions has no
   solution anywhere in the box, interval propagation emptying the box, or a paver run that

@@ -7,7 +7,7 @@ interval enclosure of L), so ``||A(q) - A0||_2 <= delta = ||D||_2``.  With the s
 ``s_1 >= ... >= s_k`` of ``A0`` (``k`` the length of xi) and ``v`` its last right singular vector:
 
 * ``s_k > delta``: ``A(q)`` has full column rank on the whole box, no xi exists, the box is
-  empty (Weyl; THEORY.md §6);
+  empty (Weyl; docs/theory.md §7);
 * otherwise every solution xi satisfies ``||A0 xi|| <= delta``, hence
   ``||xi - c v|| <= rho = delta / s_(k-1)`` for some ``|c| <= 1``: xi lies in a tube of radius
   rho around the line of ``v``, and the half-space ``d . xi >= 0`` of the system picks the sign

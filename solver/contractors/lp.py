@@ -1,4 +1,4 @@
-"""The LP shrink (THEORY.md §4.2): bound each y variable over the linear relaxation of a box.
+"""The LP shrink (docs/theory.md §7): bound each y variable over the linear relaxation of a box.
 
 One HiGHS model per system is kept; per box the whole model (column bounds, the coefficients and
 right-hand sides of the relaxation rows) is passed anew, so a box's result depends on the box
