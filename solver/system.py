@@ -15,6 +15,14 @@ from functools import cached_property
 import numpy as np
 
 
+class NonFiniteError(ValueError):
+    """A NaN or infinite bound or coefficient of an expanded system; ``variable`` names it."""
+
+    def __init__(self, variable: str, message: str):
+        super().__init__(f"{variable}: {message}")
+        self.variable = variable
+
+
 @dataclass(frozen=True, eq=False)
 class ExpandedSystem:
     """A system ``Lambda(x) = 0, Gamma(x) = 0`` with globally valid initial bounds."""
@@ -31,6 +39,21 @@ class ExpandedSystem:
     xi_index: dict[str, np.ndarray] = field(default_factory=dict)
     source: str = "config"
     kernels: tuple = ()
+
+    def __post_init__(self) -> None:
+        """Reject NaN or infinite bounds and coefficients where they enter: every interval
+        bound of the solver assumes finite ones (``inf - inf`` is NaN)."""
+        for label, values in (("lower bound", self.lo), ("upper bound", self.hi)):
+            bad = np.flatnonzero(~np.isfinite(values))
+            if len(bad):
+                raise NonFiniteError(self.names[bad[0]], f"its {label} is {values[bad[0]]}")
+        rows, cols = np.nonzero(~np.isfinite(self.A))
+        if len(rows):
+            raise NonFiniteError(self.names[cols[0]],
+                                 f"its coefficient in row {rows[0]} is {self.A[rows[0], cols[0]]}")
+        bad = np.flatnonzero(~np.isfinite(self.b))
+        if len(bad):
+            raise NonFiniteError(f"row {bad[0]}", f"its right-hand side is {self.b[bad[0]]}")
 
     @property
     def n_x(self) -> int:

@@ -86,14 +86,26 @@ def test_contractors_keep_known_solution_points(scale: float) -> None:
         assert (shrunk[0] <= points[k]).all() and (points[k] <= shrunk[1]).all()
 
 
+def exact_viviani_points() -> np.ndarray:
+    """The points of Viviani's curve whose coordinates and squares are floats exactly."""
+    p = np.array([[2.0, 0.0, 0.0], [0.0, 0.0, 2.0], [0.0, 0.0, -2.0]])
+    return np.concatenate([p, p**2], axis=1)
+
+
 def test_degenerate_box_at_a_solution_is_not_emptied() -> None:
+    """Point boxes at exact solutions, and boxes 1e-12 wide around rounded ones (a rounded
+    point itself solves nothing exactly, and a rigorous contractor may empty its point box)."""
     system = viviani()
-    points = viviani_points(50)
+    exact = exact_viviani_points()
+    rounded = viviani_points(50)
+    boxes = [(exact, exact), (rounded - 1e-12, rounded + 1e-12)]
     for contractor in (Propagation(system), Linearization(system)):
-        _, _, empty = contractor(points.copy(), points.copy())
-        assert not empty.any()
+        for lo, hi in boxes:
+            _, _, empty = contractor(lo.copy(), hi.copy())
+            assert not empty.any()
     lp = LPShrink(system)
-    assert all(lp.shrink(p, p) is not None for p in points)
+    for lo, hi in boxes:
+        assert all(lp.shrink(a, b) is not None for a, b in zip(lo, hi, strict=True))
 
 
 def test_isolated_solutions_found_and_nothing_else() -> None:

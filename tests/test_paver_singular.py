@@ -11,6 +11,7 @@ from solver.model import FORWARD, INVERSE, build_system, lift
 from solver.paver import Paver, solve_paver
 
 SIGMA = 0.1
+TOL = 1e-12  # the points come from Newton and an SVD: exact to about 1e-15, not to the bit
 
 
 def singular_points(model, block: str, count: int) -> list[np.ndarray]:
@@ -55,7 +56,10 @@ def test_known_singular_points_lie_in_solution_boxes(block: str, paver_of) -> No
         result = paver.run(SIGMA, boxes=box[None])
         assert result.complete
         sols = result.solutions[:, :, : system.n_y]
-        inside = np.all((sols[:, 0] <= x[: system.n_y]) & (x[: system.n_y] <= sols[:, 1]), axis=1)
+        # A component of xi that is structurally 0 is enclosed by [-TINY, TINY], the float
+        # point's is a rounding error away: hence the tolerance.
+        y = x[: system.n_y]
+        inside = np.all((sols[:, 0] - TOL <= y) & (y <= sols[:, 1] + TOL), axis=1)
         assert inside.any(), "a singular configuration was lost"
         widths = sols[:, 1, : paver.n_split] - sols[:, 0, : paver.n_split]
         assert widths.max() < SIGMA

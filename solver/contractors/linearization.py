@@ -1,4 +1,4 @@
-"""First-order linearization contractor: preconditioned Gauss–Seidel, vectorised over boxes.
+"""First-order linearization contractor: a preconditioned Jacobi sweep, vectorised over boxes.
 
 Around the box midpoint ``m`` (radius ``r``) every definition is affine up to a bounded error:
 ``x_i**2 = 2 m_i x_i - m_i**2 + e`` with ``e = (x_i - m_i)**2`` in ``[0, r_i**2]``, and
@@ -8,19 +8,21 @@ an affine form of the *free* variables (those no definition defines: y variables
 plus an interval, and turns ``A x = b`` into an interval linear system
 ``M (x_F - m_F) in g + [-e, e]``.  Multiplying it by a preconditioner ``P`` (Gauss–Jordan with
 pivots weighted by the variables' radii) and solving each preconditioned row for each of its
-variables narrows the box.  Every step is an interval enclosure with outward rounding, so no
-solution is lost.  On small boxes this is nearly as tight as the LP shrink at a small fraction
-of its cost; it lets most boxes be decided without an LP.
+variables, every row against the box as it was before the sweep (a Jacobi sweep), narrows the
+box.  Every step is an interval enclosure with a proven rounding-error bound
+(``solver.interval``), so no solution is lost.  On small boxes this is nearly as tight as the LP
+shrink at a small fraction of its cost; it lets most boxes be decided without an LP.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from solver.interval import TINY, down, intersect, pad, radius, up, widen
 from solver.system import ExpandedSystem
 
-EPS = 1e-11
 PIVOT_TOL = 1e-9
+OPS_PER_LEVEL = 4  # rounded operations per definition step of an affine form (at most)
 
 
 def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -54,8 +56,16 @@ class Linearization:
         self.free = np.nonzero(~defined)[0]
         self.defined = np.nonzero(defined)[0]
 
-    def _forms(self, mid: np.ndarray, rad: np.ndarray):
-        """Affine forms ``x = t0 + T x_F + [ec - er, ec + er]`` of every variable, per box."""
+    def _forms(self, mid: np.ndarray, rad: np.ndarray, big: np.ndarray):
+        """Affine forms ``x = t0 + T x_F + [ec - er, ec + er]`` of every variable, per box, for
+        every ``x`` with ``|x - mid| <= rad`` and ``|x| <= big``; ``er`` includes the proven
+        bound of the forms' own rounding errors.
+
+        That bound follows the recurrence with absolute values (``mag`` bounds
+        ``|T| big_F + |t0| + |ec| + er`` in exact arithmetic, plus ``TINY`` per step for
+        underflow): each definition step costs at most ``OPS_PER_LEVEL`` rounded operations on
+        top of the errors of its factors' forms, scaled by ``|m|``.
+        """
         kb, n = mid.shape
         nf = len(self.free)
         T = np.zeros((kb, n, nf))
@@ -63,6 +73,8 @@ class Linearization:
         t0 = np.zeros((kb, n))
         ec = np.zeros((kb, n))
         er = np.zeros((kb, n))
+        mag = big.copy()
+        floor = TINY * (big[:, self.free].sum(axis=1) + OPS_PER_LEVEL)
         for k, i, j in self.order:
             if j < 0:
                 mi, ri = mid[:, i : i + 1], rad[:, i]
@@ -70,6 +82,7 @@ class Linearization:
                 t0[:, k] = 2.0 * mi[:, 0] * t0[:, i] - mi[:, 0] ** 2
                 ec[:, k] = 2.0 * mi[:, 0] * ec[:, i] + 0.5 * ri**2
                 er[:, k] = 2.0 * np.abs(mi[:, 0]) * er[:, i] + 0.5 * ri**2
+                mag[:, k] = 2.0 * np.abs(mi[:, 0]) * mag[:, i] + mi[:, 0] ** 2 + ri**2 + floor
             else:
                 mi, mj = mid[:, i], mid[:, j]
                 T[:, k] = mj[:, None] * T[:, i] + mi[:, None] * T[:, j]
@@ -77,6 +90,10 @@ class Linearization:
                 ec[:, k] = mj * ec[:, i] + mi * ec[:, j]
                 er[:, k] = (np.abs(mj) * er[:, i] + np.abs(mi) * er[:, j]
                             + rad[:, i] * rad[:, j])
+                mag[:, k] = (np.abs(mj) * mag[:, i] + np.abs(mi) * mag[:, j]
+                             + np.abs(mi * mj) + rad[:, i] * rad[:, j] + floor)
+        D = self.defined
+        er[:, D] += pad(mag[:, D], OPS_PER_LEVEL * (len(self.levels) + 1))
         return T, t0, ec, er
 
     def _lift(self, x: np.ndarray) -> None:
@@ -98,7 +115,7 @@ class Linearization:
         A = np.broadcast_to(self.A, (len(x), *self.A.shape))
         zero = np.zeros_like(x)
         for _ in range(iterations):
-            T = self._forms(x, zero)[0]
+            T = self._forms(x, zero, np.abs(x))[0]
             MD = _matmat(A, T) * scale[:, None, :]
             r = self.b[None] - _matvec(A, x)
             x[:, F] += scale * _matvec(np.linalg.pinv(MD), r)
@@ -138,54 +155,60 @@ class Linearization:
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones."""
         mid = 0.5 * (lo + hi)
-        rad = 0.5 * (hi - lo)
-        F = self.free
-        T, t0, ec, er = self._forms(mid, rad)
-        big = np.maximum(np.abs(lo), np.abs(hi))
-        er += EPS * (1.0 + np.abs(t0) + np.abs(ec) + _matvec(np.abs(T), big[:, F]))
+        rad = radius(lo, hi, mid)
+        T, t0, ec, er = self._forms(mid, rad, np.maximum(np.abs(lo), np.abs(hi)))
         if len(self.A):
-            lo, hi, empty = self._gauss_seidel(lo, hi, mid, rad, T, t0, ec, er)
+            lo, hi, empty = self._jacobi(lo, hi, mid, rad, T, t0, ec, er)
         else:
             lo, hi, empty = lo.copy(), hi.copy(), np.zeros(len(lo), dtype=bool)
         # The affine forms also enclose the defined variables over the narrowed free box.
-        D = self.defined
-        f_mid, f_rad = 0.5 * (lo[:, F] + hi[:, F]), 0.5 * (hi[:, F] - lo[:, F])
-        TD = T[:, D]
+        F, D = self.free, self.defined
+        f_mid = 0.5 * (lo[:, F] + hi[:, F])
+        f_rad = radius(lo[:, F], hi[:, F], f_mid)
+        TD, absTD = T[:, D], np.abs(T[:, D])
         c = t0[:, D] + ec[:, D] + _matvec(TD, f_mid)
-        w = er[:, D] + _matvec(np.abs(TD), f_rad)
-        w = w * (1.0 + EPS) + EPS * (1.0 + np.abs(c))
-        lo[:, D] = np.maximum(lo[:, D], c - w)
-        hi[:, D] = np.minimum(hi[:, D], c + w)
+        w = er[:, D] + _matvec(absTD, f_rad)
+        error = pad(np.abs(t0[:, D]) + np.abs(ec[:, D]) + _matvec(absTD, np.abs(f_mid)) + w,
+                    len(F) + 3)
+        lo[:, D], hi[:, D] = intersect(lo[:, D], hi[:, D], *widen(c - w, c + w, error))
         return lo, hi, empty | np.any(lo > hi, axis=1)
 
-    def _gauss_seidel(self, lo, hi, mid, rad, T, t0, ec, er):
-        """Narrow the free variables with the preconditioned linear rows."""
+    def _jacobi(self, lo, hi, mid, rad, T, t0, ec, er):
+        """Narrow the free variables with the preconditioned linear rows, each row solved for
+        each variable against the box before the sweep (a Jacobi sweep)."""
         F = self.free
-        A = self.A
+        A, absA = self.A, np.abs(self.A)
+        n, nf, R = A.shape[1], len(F), A.shape[0]
         M = _matmat(np.broadcast_to(A, (len(T), *A.shape)), T)
+        absM = np.abs(M)
         c = self.b[None] - _matvec(A[None], t0 + ec)
-        e = _matvec(np.abs(A)[None], er)
         g = c - _matvec(M, mid[:, F])
-        e += EPS * (1.0 + np.abs(c) + _matvec(np.abs(M), np.abs(mid[:, F])))
+        # M (x_F - mid_F) = g - A delta (|delta| <= er) holds for the computed M, c, g up to
+        # their rounding errors, bounded through |A| (|T| (|mid_F| + rad_F)) and |M| |mid_F|.
+        spread = _matvec(np.abs(T), np.abs(mid[:, F]) + rad[:, F])
+        rows = (np.abs(self.b)[None] + _matvec(absA[None], np.abs(t0) + np.abs(ec) + er + spread)
+                + _matvec(absM, np.abs(mid[:, F])))
+        e = _matvec(absA[None], er) + pad(rows, n + nf + 4)
         P = self._preconditioner(M, rad[:, F])
         G = _matmat(P, M)
         absP = np.abs(P)
         q_c = _matvec(P, g)
-        mag = np.abs(g) + _matvec(np.abs(M), rad[:, F])
-        q_r = _matvec(absP, e) + EPS * (1.0 + _matvec(absP, mag))
+        q_r = _matvec(absP, e) + pad(_matvec(absP, e + np.abs(g) + _matvec(absM, rad[:, F])),
+                                     R + 2)
         # Row i: sum_j G_ij d_j in [q_c - q_r, q_c + q_r] with d_j = x_j - mid_j in [-rad_j, rad_j].
         t = np.abs(G) * rad[:, None, F]
         total = t.sum(axis=2)
-        slack = (q_r[:, :, None] + total[:, :, None] - t) * (1.0 + EPS) + EPS
-        with np.errstate(divide="ignore", invalid="ignore"):
+        bound = q_r + total
+        slack = up(bound[:, :, None] - t + pad(bound, nf + 3)[:, :, None])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             usable = np.abs(G) > PIVOT_TOL
             centre = q_c[:, :, None] / G
             width = slack / np.abs(G)
-            d_lo = np.where(usable, centre - width, -np.inf).max(axis=1)
-            d_hi = np.where(usable, centre + width, np.inf).min(axis=1)
+            c_lo, c_hi = widen(centre - width, centre + width, pad(np.abs(centre) + width, 3))
+            d_lo = np.fmax.reduce(np.where(usable, c_lo, -np.inf), axis=1)
+            d_hi = np.fmin.reduce(np.where(usable, c_hi, np.inf), axis=1)
         lo, hi = lo.copy(), hi.copy()
-        pad = EPS * (1.0 + np.abs(mid[:, F]))
-        lo[:, F] = np.maximum(lo[:, F], mid[:, F] + d_lo - pad)
-        hi[:, F] = np.minimum(hi[:, F], mid[:, F] + d_hi + pad)
-        empty = np.any(np.abs(q_c) > q_r + total + EPS * (1.0 + np.abs(q_c)), axis=1)
+        lo[:, F], hi[:, F] = intersect(lo[:, F], hi[:, F], down(mid[:, F] + d_lo),
+                                       up(mid[:, F] + d_hi))
+        empty = np.any(np.abs(q_c) > up(bound + pad(bound, nf + 2)), axis=1)
         return lo, hi, empty

@@ -1,22 +1,18 @@
 """Interval constraint propagation (HC4-style) over the expanded form, vectorised over boxes.
 
-Every bound it computes is widened outward by a relative margin ``EPS`` so that floating-point
-rounding can never cut off a true solution (THEORY.md §4, float safety).
+Every bound it computes is a proven enclosure (``solver.interval``): a row's sum of ``n`` terms
+by its error bound ``gamma(n + 3)`` relative to the row's magnitudes, products, quotients and
+square roots (one correctly rounded operation each) by one ulp outward, so floating-point
+rounding can never cut off a true solution (THEORY.md §4, float safety).  A candidate bound that
+came out NaN narrows nothing.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from solver.interval import intersect, mul, outward, sqrt_down, sqrt_up, widen
 from solver.system import ExpandedSystem
-
-EPS = 1e-12
-
-
-def _outward(lo: np.ndarray, hi: np.ndarray, scale: np.ndarray | float = 0.0):
-    """Widen ``[lo, hi]`` by a rounding margin relative to the magnitudes involved."""
-    pad = EPS * (1.0 + np.abs(lo) + np.abs(hi) + scale)
-    return lo - pad, hi + pad
 
 
 class Propagation:
@@ -29,6 +25,8 @@ class Propagation:
         self.row_starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]]) if len(rows) else rows
         self.row_of = np.zeros(system.A.shape[0], dtype=int)
         self.row_of[np.unique(rows)] = np.arange(len(self.row_starts))
+        # A row's bound on one variable: n products, a sum of n terms, two subtractions.
+        self.row_ops = int(np.bincount(rows).max(initial=0)) + 3
         self.lin_scatter = _Scatter(cols)
         self.squares = system.squares
         self.products = system.products
@@ -82,9 +80,10 @@ class Propagation:
         mag = self._row_sums(np.abs(t_lo) + np.abs(t_hi))
         rest_lo = s_lo[:, self.rows] - t_lo
         rest_hi = s_hi[:, self.rows] - t_hi
-        r_lo, r_hi = _outward(self.b_nz - rest_hi, self.b_nz - rest_lo, mag[:, self.rows])
+        r_lo, r_hi = outward(self.b_nz - rest_hi, self.b_nz - rest_lo,
+                             np.abs(self.b_nz) + mag[:, self.rows], self.row_ops)
         u, v = r_lo / a, r_hi / a
-        self.lin_scatter.narrow(lo, hi, *_outward(np.minimum(u, v), np.maximum(u, v)))
+        self.lin_scatter.narrow(lo, hi, *widen(np.minimum(u, v), np.maximum(u, v)))
 
     def _squares(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Narrow both sides of every ``x_k = x_i**2``."""
@@ -94,11 +93,10 @@ class Propagation:
         a, b = lo[:, i], hi[:, i]
         sq_lo = np.where(a > 0, a * a, np.where(b < 0, b * b, 0.0))
         sq_hi = np.maximum(a * a, b * b)
-        sq_lo, sq_hi = _outward(sq_lo, sq_hi)
-        lo[:, k] = np.maximum(lo[:, k], np.maximum(sq_lo, 0.0))
-        hi[:, k] = np.minimum(hi[:, k], sq_hi)
-        r_hi = np.sqrt(np.maximum(hi[:, k], 0.0)) * (1 + EPS) + EPS
-        r_lo = np.sqrt(np.maximum(lo[:, k], 0.0)) * (1 - EPS) - EPS
+        sq_lo, sq_hi = widen(sq_lo, sq_hi)
+        lo[:, k], hi[:, k] = intersect(lo[:, k], hi[:, k], np.maximum(sq_lo, 0.0), sq_hi)
+        r_hi = sqrt_up(hi[:, k])
+        r_lo = sqrt_down(lo[:, k])
         a = np.maximum(a, -r_hi)
         b = np.minimum(b, r_hi)
         a = np.where((a > -r_lo) & (r_lo > 0), np.maximum(a, r_lo), a)
@@ -111,16 +109,15 @@ class Propagation:
         if not len(self.products):
             return
         k, i, j = self.products[:, 0], self.products[:, 1], self.products[:, 2]
-        p_lo, p_hi = _outward(*_mul(lo[:, i], hi[:, i], lo[:, j], hi[:, j]))
-        lo[:, k] = np.maximum(lo[:, k], p_lo)
-        hi[:, k] = np.minimum(hi[:, k], p_hi)
+        p_lo, p_hi = mul(lo[:, i], hi[:, i], lo[:, j], hi[:, j])
+        lo[:, k], hi[:, k] = intersect(lo[:, k], hi[:, k], p_lo, p_hi)
         den = np.concatenate([j, i])
         kk = np.concatenate([k, k])
         d_lo, d_hi = lo[:, den], hi[:, den]
         ok = (d_lo > 0) | (d_hi < 0)
-        safe_lo = np.where(ok, d_lo, 1.0)
-        safe_hi = np.where(ok, d_hi, 1.0)
-        q_lo, q_hi = _outward(*_mul(lo[:, kk], hi[:, kk], 1.0 / safe_hi, 1.0 / safe_lo))
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            inv_lo, inv_hi = widen(1.0 / np.where(ok, d_hi, 1.0), 1.0 / np.where(ok, d_lo, 1.0))
+            q_lo, q_hi = mul(lo[:, kk], hi[:, kk], inv_lo, inv_hi)
         self.div_scatter.narrow(lo, hi, np.where(ok, q_lo, -np.inf), np.where(ok, q_hi, np.inf))
 
 
@@ -134,17 +131,11 @@ class _Scatter:
         self.targets = sorted_targets[self.starts]
 
     def narrow(self, lo: np.ndarray, hi: np.ndarray, c_lo: np.ndarray, c_hi: np.ndarray) -> None:
-        """``lo[:, t] = max(lo[:, t], c_lo of t)`` and the same with min for ``hi``."""
+        """``lo[:, t] = max(lo[:, t], c_lo of t)`` and the same with min for ``hi`` (NaN
+        candidates ignored)."""
         if not len(self.order):
             return
-        best_lo = np.maximum.reduceat(c_lo[:, self.order], self.starts, axis=1)
-        best_hi = np.minimum.reduceat(c_hi[:, self.order], self.starts, axis=1)
+        best_lo = np.fmax.reduceat(c_lo[:, self.order], self.starts, axis=1)
+        best_hi = np.fmin.reduceat(c_hi[:, self.order], self.starts, axis=1)
         t = self.targets
-        lo[:, t] = np.maximum(lo[:, t], best_lo)
-        hi[:, t] = np.minimum(hi[:, t], best_hi)
-
-
-def _mul(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray):
-    """Interval product ``[a, b] * [c, d]``."""
-    p = np.stack([a * c, a * d, b * c, b * d])
-    return p.min(axis=0), p.max(axis=0)
+        lo[:, t], hi[:, t] = intersect(lo[:, t], hi[:, t], best_lo, best_hi)

@@ -12,12 +12,9 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from solver.interval import widen
+from solver.interval import pad, widen
 
 Monomial = tuple[tuple[int, int], ...]
-
-EPS = np.finfo(float).eps
-TINY = np.finfo(float).tiny
 
 
 def mono_mul(a: Monomial, b: Monomial) -> Monomial:
@@ -198,11 +195,12 @@ class PolyArray:
         self._powered = [np.flatnonzero(self.fpow[:, f] > 1) for f in range(n_f)]
         self.S = np.zeros((len(monos), len(polys)))
         self.S[np.arange(len(monos)), entries] = 1.0
-        # Rounding-error factor: a term costs <= n_f powers and products (power: <= 6
-        # multiplications), a sum of k terms k additions; 4x for safety.
-        per_entry = self.S.sum(axis=0).max(initial=0.0)
-        max_pow = self.fpow.sum(axis=1).max(initial=0)
-        self._gamma = 4.0 * (max_pow + n_f + per_entry + 2) * EPS
+        # Rounded operations behind an entry's bound (solver.interval.pad): a term costs its
+        # powers (a power p, at most 1 ulp = 2 u, counts p >= 2 operations) and n_f products,
+        # the coefficient one more, and a sum of k terms k additions.
+        per_entry = int(self.S.sum(axis=0).max(initial=0.0))
+        max_pow = int(self.fpow.sum(axis=1).max(initial=0))
+        self._ops = max_pow + n_f + per_entry + 2
 
     @staticmethod
     def _extend(x: np.ndarray) -> np.ndarray:
@@ -235,5 +233,5 @@ class PolyArray:
         a, b = self.coef * tlo, self.coef * thi
         clo, chi = np.minimum(a, b), np.maximum(a, b)
         magnitude = np.maximum(np.abs(clo), np.abs(chi)) @ self.S
-        elo, ehi = widen(clo @ self.S, chi @ self.S, self._gamma * magnitude + TINY)
+        elo, ehi = widen(clo @ self.S, chi @ self.S, pad(magnitude, self._ops))
         return elo.reshape(batch + self.shape), ehi.reshape(batch + self.shape)

@@ -57,6 +57,19 @@ class _Variables:
         if (a, b) in self.of_pair:
             return self.of_pair[(a, b)]
         la, ha, lb, hb = self.lo[a], self.hi[a], self.lo[b], self.hi[b]
+        with np.errstate(over="ignore", invalid="ignore"):  # ExpandedSystem rejects an inf
+            low, high, name = self._bounds(a, b, la, ha, lb, hb)
+        low, high = widen(np.float64(low), np.float64(high))
+        if a == b:
+            low = max(low, 0.0)
+        self.names.append(name)
+        self.lo.append(float(low))
+        self.hi.append(float(high))
+        self.of_pair[(a, b)] = len(self.names) - 1
+        return len(self.names) - 1
+
+    def _bounds(self, a: int, b: int, la, ha, lb, hb) -> tuple[float, float, str]:
+        """The bounds (not rounded outward) and the name of ``x_a * x_b``."""
         if a == b:
             low = 0.0 if la <= 0.0 <= ha else min(la * la, ha * ha)
             high = max(la * la, ha * ha)
@@ -66,14 +79,7 @@ class _Variables:
             corners = (la * lb, la * hb, ha * lb, ha * hb)
             low, high = min(corners), max(corners)
             name = f"{self.names[a]}*{self.names[b]}"
-        low, high = widen(np.float64(low), np.float64(high))
-        if a == b:
-            low = max(low, 0.0)
-        self.names.append(name)
-        self.lo.append(float(low))
-        self.hi.append(float(high))
-        self.of_pair[(a, b)] = len(self.names) - 1
-        return len(self.names) - 1
+        return low, high, name
 
 
 def _reduce(polys: list[dict[Factors, float]], variables: _Variables) -> list[dict]:

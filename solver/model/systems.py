@@ -11,7 +11,7 @@ from solver.model.compile import Model
 from solver.model.mechanism import MechanismError
 from solver.model.poly import Poly
 from solver.model.quadratic import expand
-from solver.system import ExpandedSystem
+from solver.system import ExpandedSystem, NonFiniteError
 
 SYMMETRY_SEED = 2026
 
@@ -131,14 +131,18 @@ def build_system(model: Model, spec: SystemSpec) -> ExpandedSystem:
                 d = symmetry_direction(len(xi))
                 equations.append(sum((float(dk) * x for dk, x in zip(d, xi, strict=True)),
                                      Poly()) - slack(f"slack({kernel.name})", 1.0))
-    return ExpandedSystem(
-        **expand(equations, names, np.array(lo), np.array(hi)),
-        n_y=n_y,
-        n_q=model.n_q,
-        xi_index=xi_index,
-        source=spec.name,
-        kernels=spec.kernels,
-    )
+    try:
+        return ExpandedSystem(
+            **expand(equations, names, np.array(lo), np.array(hi)),
+            n_y=n_y,
+            n_q=model.n_q,
+            xi_index=xi_index,
+            source=spec.name,
+            kernels=spec.kernels,
+        )
+    except NonFiniteError as err:
+        raise MechanismError("variables", f"the ranges are too wide for floats: the {spec.name} "
+                             f"system's {err}") from err
 
 
 def lift(system: ExpandedSystem, y: np.ndarray) -> np.ndarray:
