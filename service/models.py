@@ -93,6 +93,9 @@ class JobInfo(BaseModel):
     summary: dict[str, Any] | None = Field(
         None, description="As in result.json: boxes per source and candidate set, confirmed.")
     error: str | None = None
+    versions: dict[str, str] | None = Field(
+        None, description="singmap, numpy, scipy, highspy and BLAS/LAPACK versions the job was "
+        "created with; only workers with the same versions run its tasks.")
 
 
 class JobList(BaseModel):

@@ -16,6 +16,7 @@ from rq.job import Job
 from service import scripts
 from service.config import Settings
 from service.keys import ACTIVE, JOBS, JobKeys
+from service.versions import encoded
 from service.wire import encode_boxes
 from worker.enqueue import enqueue_tasks
 
@@ -87,7 +88,8 @@ class JobStore:
 
     def create(self, job_id: str, fields: dict[str, str | int | float], tasks: list[Task]) -> str:
         """Register a job and its first tasks and enqueue them, in one transaction; returns the
-        job's status (``done`` at once when the pre-pave left no task)."""
+        job's status (``done`` at once when the pre-pave left no task).  The job records this
+        process's library versions (service.versions): only matching workers run its tasks."""
         keys = JobKeys(job_id)
         now = time.time()
         expire_at = int(now + self.settings.job_ttl)
@@ -103,6 +105,7 @@ class JobStore:
             "expire_at": expire_at,
             "pending": len(tasks),
             "tasks_total": len(tasks),
+            "versions": encoded(),
         }
         if not tasks:
             record["finished_at"] = now
@@ -239,6 +242,13 @@ class JobStore:
                 except WatchError:
                     continue
         return requeued
+
+    def defer(self, job_id: str, task_id: str) -> None:
+        """Put a queued task back at the end of the queue, unclaimed (a new RQ job), for
+        another worker to take."""
+        with self.redis.pipeline() as pipe:
+            enqueue_tasks(self.queue, self.settings, job_id, [task_id], pipe)
+            pipe.execute()
 
     def in_flight(self) -> set[str]:
         """Ids of the RQ jobs workers took off the queue and have not finished: in RQ's

@@ -71,6 +71,7 @@ def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
         progress=progress,
         summary=job_summary(store, job_id, job),
         error=job.get("error") or None,
+        versions=json.loads(job["versions"]) if "versions" in job else None,
     )
 
 
