@@ -5,7 +5,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from solver.io import boxes_containing
 from solver.model import Model, compile_mechanism, load_mechanism
@@ -41,13 +40,18 @@ def configurations(model: Model, count: int, seed: int = 0) -> np.ndarray:
     return found[:count]
 
 
-def windowed(window: dict[str, list[float]]) -> Model:
-    """The planar manipulator with its inputs restricted to ``window`` (joint limits)."""
+def windowed_mechanism(window: dict[str, list[float]]) -> dict:
+    """The planar manipulator's JSON with its inputs restricted to ``window`` (joint limits)."""
     mechanism = json.loads(EXAMPLE.read_text())
     for variable in mechanism["variables"]:
         if variable["name"] in window:
             variable["range"] = window[variable["name"]]
-    return compile_mechanism(load_mechanism(mechanism))
+    return mechanism
+
+
+def windowed(window: dict[str, list[float]]) -> Model:
+    """The planar manipulator with its inputs restricted to ``window``, compiled."""
+    return compile_mechanism(load_mechanism(windowed_mechanism(window)))
 
 
 def assert_covered(model: Model, sigma: float, points: np.ndarray) -> None:
@@ -63,7 +67,7 @@ def test_configurations_at_inputs_in_a_window_lie_in_boxes():
     assert_covered(model, 0.2, configurations(model, 500))
 
 
-@pytest.mark.slow
 def test_configuration_space_covers_random_configurations():
+    """The whole configuration space (no joint limits) at sigma 0.2: a few minutes on 2 cores."""
     model = compile_mechanism(load_mechanism(EXAMPLE))
     assert_covered(model, 0.2, configurations(model, 500))

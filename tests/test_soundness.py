@@ -8,8 +8,12 @@ down to 2**-40 ~ 1e-12), solutions on the faces and corners of the starting box,
 boxes (McCormick and tangent rows of degenerate intervals), coefficients scaled from 2**-27
 (~1e-8) to 2**27 (~1e8), and small mechanisms through ``load_mechanism`` and the solve's paver
 (kernel systems included).  A case that is truly empty, or a root gap that is, must be removed
-at some sigma.  The counts of cases and configurations are in the final assertions' messages
-and in the docstrings of the parametrisations.
+at some sigma.
+
+In all: 49 cases with known solutions paved at their sigmas by two pavers (182 runs), 10
+empty systems (20 runs), 8 root gaps, 5 mechanisms (10 runs), a kernel mechanism (3 runs),
+40 + 30 hypothesis examples (random dyadic root pairs; Pythagorean points at a corner, on a face
+or inside the start box) and 40 partly point-width boxes through the three contractors.
 """
 
 from __future__ import annotations

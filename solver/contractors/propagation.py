@@ -57,7 +57,8 @@ class Propagation:
             lo[idx], hi[idx] = a, b
             empty[idx] |= np.any(a > b, axis=1)
             w1 = b - a
-            gain = np.where(w0 > 0, (w0 - w1) / np.where(w0 > 0, w0, 1.0), 0.0).max(axis=1)
+            with np.errstate(over="ignore"):  # an emptied subnormal width: inf gain, inactive
+                gain = np.where(w0 > 0, (w0 - w1) / np.where(w0 > 0, w0, 1.0), 0.0).max(axis=1)
             active[idx] = ~empty[idx] & (gain >= self.ratio)
         return lo, hi, empty
 
