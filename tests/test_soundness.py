@@ -13,7 +13,8 @@ at some sigma.
 In all: 49 cases with known solutions paved at their sigmas by two pavers (182 runs), 10
 empty systems (20 runs), 8 root gaps, 5 mechanisms (10 runs), a kernel mechanism (3 runs),
 40 + 30 hypothesis examples (random dyadic root pairs; Pythagorean points at a corner, on a face
-or inside the start box) and 40 partly point-width boxes through the three contractors.
+or inside the start box) and 40 partly point-width boxes through the three contractors; and
+non-finite input is refused where it enters, a NaN candidate bound narrows nothing.
 """
 
 from __future__ import annotations
@@ -26,10 +27,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from solver.contractors import Linearization, LPShrink, Propagation
-from solver.model import FORWARD, INVERSE, build_system, compile_mechanism, load_mechanism
+from solver.model import (
+    FORWARD,
+    INVERSE,
+    MechanismError,
+    build_system,
+    compile_mechanism,
+    load_mechanism,
+)
 from solver.model.systems import CONFIG
 from solver.paver import Paver, solve_paver
-from solver.system import ExpandedSystem
+from solver.system import ExpandedSystem, NonFiniteError
 
 SCALES = [2.0**-27, 2.0**-13, 1.0, 2.0**13, 2.0**27]  # ~7e-9 .. ~1.3e8
 GAPS = [2.0**-20, 2.0**-27, 2.0**-33, 2.0**-40]  # ~1e-6 .. ~1e-12
@@ -368,3 +376,34 @@ def test_kernel_systems_keep_their_exact_singular_points() -> None:
         assert covered(np.array([[1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]]), result.solutions).all()
     forward = solve_paver(build_system(model, FORWARD), model).run(1e-3)
     assert forward.complete and len(forward.solutions) == 0
+
+
+def test_non_finite_bounds_and_coefficients_are_refused_where_they_enter() -> None:
+    """ExpandedSystem names the variable with a NaN or infinite bound or coefficient, and a
+    mechanism whose ranges overflow the expanded bounds gets a MechanismError on its
+    variables (the CLI's ``singmap: error: variables: ...``), not a traceback."""
+    base = quadratic(1.0, 0.0, 0.0, 2.0)
+    fields = {"names": base.names, "n_y": 1, "lo": base.lo, "hi": base.hi, "A": base.A,
+              "b": base.b, "squares": base.squares, "products": base.products, "n_q": 1}
+    bad = {"hi": np.array([2.0, np.inf]), "lo": np.array([np.nan, 0.0]),
+           "A": np.array([[0.0, np.inf]]), "b": np.array([np.nan])}
+    named = {"hi": "x^2", "lo": "x", "A": "x^2", "b": "row 0"}
+    for name, value in bad.items():
+        with pytest.raises(NonFiniteError) as err:
+            ExpandedSystem(**{**fields, name: value})
+        assert err.value.variable == named[name]
+    wide = {"name": "wide", "variables": [{"name": "x", "kind": "real", "range": [-1e200, 1e200]}],
+            "equations": ["x**2 = 1"]}
+    with pytest.raises(MechanismError) as err:
+        build_system(compile_mechanism(load_mechanism(wide)), CONFIG)
+    assert err.value.field == "variables" and "x^2" in err.value.message
+
+
+def test_a_quotient_that_comes_out_nan_narrows_nothing() -> None:
+    """x y = z with y down to the smallest subnormal: z / y is 0 * inf = NaN on some corners;
+    propagation ignores that candidate instead of writing NaN bounds, and keeps (0, 1, 0)."""
+    s = system(["x", "y", "z"], 3, [0.0, 5e-324, 0.0], [1.0, 1.0, 1.0], [[0, 0, 1.0]], [0.0],
+               products=[(2, 0, 1)])
+    lo, hi, empty = Propagation(s)(s.lo[None].copy(), s.hi[None].copy())
+    assert not empty[0] and np.isfinite(lo).all() and np.isfinite(hi).all()
+    assert (lo[0] <= [0.0, 1.0, 0.0]).all() and ([0.0, 1.0, 0.0] <= hi[0]).all()
