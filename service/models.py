@@ -126,6 +126,9 @@ class JobInfo(BaseModel):
     warnings: list[dict[str, str]] = Field(
         default_factory=list, description="As in result.json: code and message of each warning.")
     error: str | None = None
+    versions: dict[str, str] | None = Field(
+        None, description="singmap, numpy, scipy, highspy and BLAS/LAPACK versions the job was "
+        "created with; only workers with the same versions run its tasks.")
 
 
 class JobList(BaseModel):

@@ -93,6 +93,7 @@ def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
         complete=complete,
         warnings=warnings,
         error=job.get("error") or None,
+        versions=json.loads(job["versions"]) if "versions" in job else None,
     )
 
 
