@@ -1,9 +1,9 @@
-"""Service and worker settings, read from the environment."""
+"""Service and worker settings, read from the environment and validated (pydantic-settings)."""
 
 from __future__ import annotations
 
-import os
-from dataclasses import dataclass, fields
+from pydantic import AliasChoices, Field, ValidationError
+from pydantic_settings import BaseSettings, SettingsConfigDict
 
 NAMES = {"redis_url": "REDIS_URL", "api_token": "SINGMAP_API_TOKEN"}
 
@@ -13,36 +13,60 @@ def env_name(field: str) -> str:
     return NAMES.get(field, f"SINGMAP_{field.upper()}")
 
 
-@dataclass(frozen=True)
-class Settings:
-    """Everything the API and the workers read from the environment (listed in docs/service.md)."""
+class SettingsError(ValueError):
+    """Environment variables that do not give valid settings, each named with its rule."""
 
-    redis_url: str = "redis://127.0.0.1:6379/0"
-    api_token: str | None = None
-    queue: str = "singmap"
-    job_ttl: int = 7 * 24 * 3600
-    task_seconds: float = 5.0
-    lease_seconds: float = 30.0
-    job_timeout: int = 3600
-    task_retries: int = 2
-    max_body_bytes: int = 1 << 20
-    prepave_boxes: int = 16
-    prepave_seconds: float = 1.0
-    initial_tasks: int = 16
-    fanout: int = 4
-    classify_boxes: int = 256
+
+def seconds(default: float, description: str) -> float:
+    """A positive, finite number of seconds."""
+    return Field(default, gt=0, allow_inf_nan=False, description=description)
+
+
+def count(default: int, minimum: int, description: str) -> int:
+    """A whole number of at least ``minimum``."""
+    return Field(default, ge=minimum, description=description)
+
+
+class Settings(BaseSettings):
+    """Everything the API and the workers read from the environment (listed in docs/service.md).
+
+    Constructing it reads the environment (unset or empty variables keep their defaults);
+    keyword arguments override it.
+    """
+
+    model_config = SettingsConfigDict(env_prefix="SINGMAP_", env_ignore_empty=True,
+                                      frozen=True, extra="ignore", populate_by_name=True)
+
+    redis_url: str = Field("redis://127.0.0.1:6379/0", pattern=r"^(redis|rediss|unix)://",
+                           validation_alias=AliasChoices("redis_url", "REDIS_URL"))
+    api_token: str | None = Field(None, min_length=1,
+                                  validation_alias=AliasChoices("api_token", "SINGMAP_API_TOKEN"))
+    queue: str = Field("singmap", pattern=r"^[A-Za-z0-9_.-]+$")
+    job_ttl: int = count(7 * 24 * 3600, 60, "Seconds a job's keys live after submission.")
+    task_seconds: float = seconds(5.0, "Time slice of a task's paving.")
+    lease_seconds: float = seconds(30.0, "A task whose worker stops beating this long is re-run.")
+    job_timeout: int = count(3600, 1, "RQ job_timeout of a task.")
+    task_retries: int = count(2, 0, "RQ retries of a task that raised.")
+    max_body_bytes: int = count(1 << 20, 1024, "Larger request bodies get 413.")
+    prepave_boxes: int = count(16, 1, "Boxes the API pre-paves per system.")
+    prepave_seconds: float = seconds(1.0, "Seconds the API pre-paves per system at most.")
+    initial_tasks: int = count(16, 1, "Tasks the pre-paved frontier of a system is dealt into.")
+    fanout: int = count(4, 1, "Tasks a re-queued frontier is dealt into.")
+    classify_boxes: int = count(256, 1, "Solution boxes a task classifies itself.")
+    max_seconds: float = seconds(3600.0, "Default and largest max_seconds of a job.")
+    max_boxes: int = count(10_000_000, 1, "Default and largest max_boxes of a job.")
 
     @classmethod
     def from_env(cls) -> Settings:
-        """Settings from the environment; unset or empty variables keep their defaults."""
-        values = {}
-        for f in fields(cls):
-            raw = os.environ.get(env_name(f.name))
-            if raw:
-                values[f.name] = raw if f.default is None else type(f.default)(raw)
-        return cls(**values)
+        """Settings from the environment; SettingsError naming each bad variable and its rule."""
+        try:
+            return cls()
+        except ValidationError as err:
+            problems = [f"{env_name(str(e['loc'][0]))}={e.get('input')!r}: {e['msg']}"
+                        for e in err.errors()]
+            raise SettingsError("invalid settings: " + "; ".join(problems)) from None
 
     def to_env(self) -> dict[str, str]:
         """The environment variables that give these settings to another process."""
-        return {env_name(f.name): str(getattr(self, f.name))
-                for f in fields(self) if getattr(self, f.name) is not None}
+        return {env_name(name): str(value)
+                for name, value in self.model_dump().items() if value is not None}

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import pytest
 from fastapi.testclient import TestClient
 from service_support import free_port, mechanism, submit
@@ -81,7 +79,7 @@ def test_unknown_job_is_404(client):
 
 
 def test_body_over_the_limit_is_413(redis_url, service_settings):
-    small = TestClient(create_app(replace(service_settings, max_body_bytes=2000)))
+    small = TestClient(create_app(service_settings.model_copy(update={"max_body_bytes": 2000})))
     mech = mechanism("fourbar")
     mech["description"] = "x" * 3000
     response = small.post("/v1/jobs", json={"mechanism": mech})
@@ -90,7 +88,7 @@ def test_body_over_the_limit_is_413(redis_url, service_settings):
 
 
 def test_token_is_required_on_v1_when_set(service_settings):
-    secured = TestClient(create_app(replace(service_settings, api_token="s3cret")))
+    secured = TestClient(create_app(service_settings.model_copy(update={"api_token": "s3cret"})))
     missing = secured.get("/v1/jobs")
     assert missing.status_code == 401 and "missing bearer token" in missing.json()["detail"]
     assert missing.headers["www-authenticate"] == "Bearer"
@@ -103,8 +101,8 @@ def test_token_is_required_on_v1_when_set(service_settings):
 
 def test_healthz_reports_redis(client, service_settings):
     assert client.get("/healthz").json() == {"status": "ok", "redis": "ok"}
-    cut_off = TestClient(create_app(replace(service_settings,
-                                            redis_url=f"redis://127.0.0.1:{free_port()}/0")))
+    cut_off = TestClient(create_app(service_settings.model_copy(
+        update={"redis_url": f"redis://127.0.0.1:{free_port()}/0"})))
     response = cut_off.get("/healthz")
     assert response.status_code == 503 and response.json()["status"] == "error"
     response = cut_off.get("/v1/jobs/some-id")

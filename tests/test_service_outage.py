@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -65,7 +64,7 @@ def durable_redis(tmp_path: Path):
 
 def test_workers_outlive_a_redis_outage(durable_redis, service_settings, fleet_factory,
                                         tmp_path):
-    settings = replace(service_settings, redis_url=durable_redis.url)
+    settings = service_settings.model_copy(update={"redis_url": durable_redis.url})
     workers = fleet_factory(settings).start(2)
     with TestClient(create_app(settings)) as client:
         job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
