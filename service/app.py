@@ -7,16 +7,18 @@
 from __future__ import annotations
 
 import json
-import secrets
 import time
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, HTTPException, Query, Request, Response
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
 from redis.exceptions import RedisError
 
 from service.config import Settings
-from service.errors import mechanism_invalid
+from service.errors import answers, mechanism_invalid, validation_failed
+from service.keys import JOB_ID, new_job_id
+from service.limits import bounded
 from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
 from service.security import BodyLimit, require_token
 from service.store import TERMINAL, JobStore, connect
@@ -39,8 +41,8 @@ Store = Annotated[JobStore, Depends(get_store)]
 
 
 def stored_job(store: JobStore, job_id: str) -> dict[str, str]:
-    """A job's hash, or 404."""
-    job = store.job(job_id)
+    """A job's hash, or 404 (a malformed id reads no key)."""
+    job = store.job(job_id) if JOB_ID.fullmatch(job_id) else None
     if job is None:
         raise HTTPException(404, f"no job with id '{job_id}' (unknown or expired)")
     return job
@@ -57,17 +59,17 @@ def class_value(text: str, name: str) -> str:
 
 
 @router.post("/jobs", status_code=202, response_model=JobAccepted,
-             responses={413: {"description": "Body too large"}})
+             responses=answers(401, 413, 503))
 def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
     """Validate and compile the mechanism, pre-pave it into tasks and queue them."""
     received = time.time()
-    options = body.options
+    options = bounded(body.options, store.settings)
     try:
         context = build_context(body.mechanism, options.sigma, options.classify)
     except MechanismError as err:
         raise mechanism_invalid(err) from None
     tasks, processed, found = initial_tasks(context, store.settings, options.max_boxes)
-    job_id = secrets.token_urlsafe(16)
+    job_id = new_job_id()
     fields = {
         "name": context.model.mechanism.name,
         "mechanism": json.dumps(body.mechanism),
@@ -76,11 +78,9 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
         "classify": int(options.classify),
         "boxes_processed": processed,
         "boxes_found": found,
+        "max_boxes": options.max_boxes,
+        "deadline": received + options.max_seconds,
     }
-    if options.max_boxes is not None:
-        fields["max_boxes"] = options.max_boxes
-    if options.max_seconds is not None:
-        fields["deadline"] = received + options.max_seconds
     if options.refine_floor is not None:
         fields["refine_floor"] = options.refine_floor
     status = store.create(job_id, fields, tasks)
@@ -88,7 +88,7 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
     return JobAccepted(id=job_id, status=status)
 
 
-@router.get("/jobs", response_model=JobList)
+@router.get("/jobs", response_model=JobList, responses=answers(401, 503))
 def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
     """The newest jobs first."""
     jobs = []
@@ -99,23 +99,26 @@ def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -
     return JobList(jobs=jobs)
 
 
-@router.get("/jobs/{job_id}", response_model=JobInfo)
+@router.get("/jobs/{job_id}", response_model=JobInfo, responses=answers(401, 404, 503))
 def get_job(job_id: str, store: Store) -> JobInfo:
     """Status and progress; the summary once the job is done (or truncated)."""
     return job_info(store, job_id, stored_job(store, job_id))
 
 
-@router.delete("/jobs/{job_id}", response_model=JobInfo)
-def cancel(job_id: str, store: Store) -> JobInfo:
-    """Cancel a queued or running job; its remaining tasks end without work. 409 if it ended."""
+@router.delete("/jobs/{job_id}", response_model=JobInfo, responses={
+    204: {"description": "The job had ended: its data is removed."}, **answers(401, 404, 503)})
+def cancel(job_id: str, store: Store) -> JobInfo | Response:
+    """Cancel a queued or running job (its remaining tasks stop at their next box, without
+    storing work); remove an ended job's data (204)."""
     job = stored_job(store, job_id)
     if job["status"] in TERMINAL:
-        raise HTTPException(409, f"job '{job_id}' has already ended: {job['status']}")
+        store.remove(job_id)
+        return Response(status_code=204)
     store.end(job_id, "cancelled", "cancelled by request")
     return job_info(store, job_id, stored_job(store, job_id))
 
 
-@router.get("/jobs/{job_id}/boxes", response_model=BoxPage)
+@router.get("/jobs/{job_id}/boxes", response_model=BoxPage, responses=answers(401, 404, 503))
 def boxes(
     job_id: str,
     request: Request,
@@ -151,7 +154,8 @@ def _matches(record: dict, kind: str, value: str) -> bool:
     return value in (class_key(c) for c in record.get(RECORD_FIELD[kind], ()))
 
 
-@router.get("/jobs/{job_id}/result", responses={200: {"content": {"application/json": {}}}})
+@router.get("/jobs/{job_id}/result", responses={200: {"content": {"application/json": {}}},
+                                                **answers(401, 404, 409, 503)})
 def result(job_id: str, store: Store) -> StreamingResponse:
     """The whole result in the CLI's result.json format, streamed. 409 until the job ends."""
     job = stored_job(store, job_id)
@@ -187,6 +191,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         """503 (not 500) when Redis cannot be reached."""
         return JSONResponse({"detail": f"job store unavailable: {err}"}, status_code=503)
 
+    app.add_exception_handler(RequestValidationError, validation_failed)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     return app
 

@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import re
+import secrets
 from dataclasses import dataclass
 
 ROOT = "singmap"
 JOBS = f"{ROOT}:jobs"
-ACTIVE = f"{ROOT}:active"
+ACTIVE = f"{ROOT}:live"
+JOB_ID = re.compile(r"[A-Za-z0-9_-]{22}")
+"""What :func:`new_job_id` makes; any other id names no job (and reads no key)."""
+
+
+def new_job_id() -> str:
+    """A fresh, unguessable job id (128 random bits)."""
+    return secrets.token_urlsafe(16)
 
 
 @dataclass(frozen=True)

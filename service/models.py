@@ -44,17 +44,28 @@ FIVEBAR_LINKAGE = {
 }
 
 
+SIGMA_RANGE = (1e-6, 1e3)
+"""Bounds of sigma and refine_floor (docs/service.md)."""
+
+
 class JobOptions(BaseModel):
-    """How to solve: the box size and optional limits that end a job early as ``truncated``."""
+    """How to solve: the box size and the limits that end a job early as ``truncated``; floats
+    are finite and bounded, and a limit left out is the server's (its largest allowed value)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    sigma: float = Field(0.1, gt=0, description="Solution boxes are narrower than sigma.")
+    sigma: float = Field(0.1, ge=SIGMA_RANGE[0], le=SIGMA_RANGE[1],
+                         description="Solution boxes are narrower than sigma.")
     classify: bool = Field(True, description="Classify every box (false: only solve).")
-    max_boxes: int | None = Field(None, ge=1, description="Stop after processing this many boxes.")
-    max_seconds: float | None = Field(None, gt=0, description="Stop this long after submission.")
+    max_boxes: int | None = Field(
+        None, ge=1, description="Stop after processing this many boxes (at most, and by "
+                                "default, the server's SINGMAP_MAX_BOXES).")
+    max_seconds: float | None = Field(
+        None, gt=0, description="Stop this long after submission (at most, and by default, "
+                                "the server's SINGMAP_MAX_SECONDS).")
     refine_floor: float | None = Field(
-        None, gt=0, description="Split ambiguous boxes down to this width (classify only).")
+        None, ge=SIGMA_RANGE[0], le=SIGMA_RANGE[1],
+        description="Split ambiguous boxes down to this width (classify only).")
 
 
 class JobRequest(BaseModel):

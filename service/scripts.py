@@ -10,6 +10,7 @@ end
 """
 
 # KEYS: job, task, running, lease.  ARGV: task id, lease token, lease ms, RQ job id.
+# The running hash expires with the job (a cancelled job's dead tasks leave no key for ever).
 # Returns the job status after the claim, 'gone' (no such task, or done) or 'busy' (leased).
 # The task keeps the id of the RQ job that claimed it (``rq_job``), so that RQ's leftover entry
 # of that job, if its worker dies mid-run, is left to the lease reaper (JobStore.rescue).
@@ -21,6 +22,7 @@ redis.call('SET', KEYS[4], ARGV[2], 'PX', ARGV[3])
 redis.call('HSET', KEYS[2], 'state', 'running', 'rq_job', ARGV[4])
 redis.call('HINCRBY', KEYS[2], 'runs', 1)
 redis.call('HSET', KEYS[3], ARGV[1], 'solving')
+redis.call('EXPIREAT', KEYS[3], redis.call('HGET', KEYS[1], 'expire_at'))
 local status = redis.call('HGET', KEYS[1], 'status')
 if status == 'queued' then
   status = 'running'
@@ -53,15 +55,15 @@ return 1
 """
 
 # KEYS: job, task, running, lease, boxes, order, active set, result order, tally.
-# ARGV: task id, job id, JSON {index: {index key: [box keys]}, ranked: [result order members],
-#       tally: {summary counter: boxes},
-#       children: [[task key, 1 if it paves open boxes, [field, value, ...]]],
+# ARGV: task id, job id, lease token, JSON {index: {index key: [box keys]},
+#       ranked: [result order members], tally: {summary counter: boxes},
+#       children: [[task key, [field, value, ...]]], truncate: 1 to truncate the job,
 #       found, classified, processed}, then box key, record, box key, record, ...
-# Records a task's boxes and registers its children, once: a second commit of the same task
-# is a no-op.  Once a job limit is reached, children with open boxes are dropped (the job
-# becomes truncated); children that only classify found boxes always run.  The pending-task
-# counter moves in the same script, so the job reaches its final status exactly once.
-# Returns {1, children registered} or {0, 0} for a repeated commit.
+# Records a task's boxes and registers its children (JobStore.commit chose them), once, and
+# only while the token holds the task's lease: a repeated commit, or a stale worker's after a
+# re-run, is a no-op.  The done task drops its boxes.  The pending-task counter moves in the
+# same script, so the job reaches its final status exactly once.
+# Returns {1, children registered} or {0, 0} for a refused commit.
 COMMIT = NOW + """
 local BATCH = 512
 local function zadd_all(key, members)
@@ -76,20 +78,21 @@ local function zadd_all(key, members)
 end
 local job, task, running, lease = KEYS[1], KEYS[2], KEYS[3], KEYS[4]
 local state = redis.call('HGET', task, 'state')
-if (not state) or state == 'done' then return {0, 0} end
-local c = cjson.decode(ARGV[3])
+if (not state) or state == 'done' or redis.call('GET', lease) ~= ARGV[3] then return {0, 0} end
+local c = cjson.decode(ARGV[4])
 local expire_at = redis.call('HGET', job, 'expire_at')
 local status = redis.call('HGET', job, 'status')
 redis.call('HSET', task, 'state', 'done')
+redis.call('HDEL', task, 'boxes', 'solutions')
 redis.call('HDEL', running, ARGV[1])
 redis.call('DEL', lease)
 local added = 0
 if status == 'running' then
   local box_keys = {}
-  for i = 4, #ARGV, 2 * BATCH do
+  for i = 5, #ARGV, 2 * BATCH do
     redis.call('HSET', KEYS[5], unpack(ARGV, i, math.min(i + 2 * BATCH - 1, #ARGV)))
   end
-  for i = 4, #ARGV, 2 do box_keys[#box_keys + 1] = ARGV[i] end
+  for i = 5, #ARGV, 2 do box_keys[#box_keys + 1] = ARGV[i] end
   zadd_all(KEYS[6], box_keys)
   zadd_all(KEYS[8], c.ranked)
   for key, members in pairs(c.index) do
@@ -99,26 +102,19 @@ if status == 'running' then
   for counter, boxes in pairs(c.tally) do redis.call('HINCRBY', KEYS[9], counter, boxes) end
   redis.call('HINCRBY', job, 'boxes_found', c.found)
   redis.call('HINCRBY', job, 'boxes_classified', c.classified)
-  local processed = redis.call('HINCRBY', job, 'boxes_processed', c.processed)
-  local max_boxes = tonumber(redis.call('HGET', job, 'max_boxes') or '')
-  local deadline = tonumber(redis.call('HGET', job, 'deadline') or '')
-  local over = (max_boxes and processed >= max_boxes) or (deadline and now() >= deadline)
-  local stop = over or redis.call('HGET', job, 'truncated') == '1'
+  redis.call('HINCRBY', job, 'boxes_processed', c.processed)
+  if c.truncate == 1 then redis.call('HSET', job, 'truncated', '1') end
   for _, ch in ipairs(c.children) do
-    if stop and ch[2] == 1 then
-      redis.call('HSET', job, 'truncated', '1')
-    else
-      redis.call('HSET', ch[1], unpack(ch[3]))
-      redis.call('EXPIREAT', ch[1], expire_at)
-      added = added + 1
-    end
+    redis.call('HSET', ch[1], unpack(ch[2]))
+    redis.call('EXPIREAT', ch[1], expire_at)
+    added = added + 1
   end
   redis.call('HINCRBY', job, 'tasks_total', added)
 end
 redis.call('HINCRBY', job, 'tasks_done', 1)
 local pending = redis.call('HINCRBY', job, 'pending', added - 1)
 if pending <= 0 then
-  redis.call('SREM', KEYS[7], ARGV[2])
+  redis.call('ZREM', KEYS[7], ARGV[2])
   if status == 'running' then
     local final = 'done'
     if redis.call('HGET', job, 'truncated') == '1' then final = 'truncated' end
@@ -137,6 +133,6 @@ END = NOW + """
 local status = redis.call('HGET', KEYS[1], 'status')
 if status ~= 'queued' and status ~= 'running' then return status end
 redis.call('HSET', KEYS[1], 'status', ARGV[2], 'finished_at', now(), 'error', ARGV[3])
-redis.call('SREM', KEYS[2], ARGV[1])
+redis.call('ZREM', KEYS[2], ARGV[1])
 return ARGV[2]
 """

@@ -24,12 +24,14 @@ TERMINAL = ("done", "failed", "cancelled", "truncated")
 
 @dataclass(frozen=True)
 class Task:
-    """A unit of work: boxes of one system to pave, and solution boxes to classify."""
+    """A unit of work: boxes of one system to pave (processing at most ``budget`` boxes), and
+    solution boxes to classify."""
 
     task_id: str
     system: str
     boxes: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
     solutions: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
+    budget: int = 0
 
     def fields(self) -> dict[str, str | int]:
         """The task's hash fields when it is registered."""
@@ -37,6 +39,7 @@ class Task:
             "system": self.system,
             "boxes": encode_boxes(self.boxes),
             "solutions": encode_boxes(self.solutions),
+            "budget": self.budget,
             "state": "queued",
             "runs": 0,
         }
@@ -56,13 +59,24 @@ class BoxRecord:
 
 @dataclass
 class Outcome:
-    """What a task run produced: its box records, the tasks it leaves, and counters."""
+    """What a task run produced: its box records, the tasks it leaves, and counters; ``cut``
+    when it stopped before classifying all its boxes (the job then ends truncated)."""
 
     records: list[BoxRecord] = field(default_factory=list)
     children: list[Task] = field(default_factory=list)
     found: int = 0
     classified: int = 0
     processed: int = 0
+    cut: bool = False
+
+
+def kept_children(children: list[Task], status: str | None,
+                  deadline: str | None) -> list[Task]:
+    """The children a commit registers: none unless the job runs, none past its deadline,
+    otherwise all but the ones that pave with no budget left."""
+    if status != "running" or (deadline is not None and time.time() >= float(deadline)):
+        return []
+    return [t for t in children if t.budget > 0 or not len(t.boxes)]
 
 
 def connect(url: str) -> Redis:
@@ -112,9 +126,9 @@ class JobStore:
             for task in tasks:
                 pipe.hset(keys.task(task.task_id), mapping=task.fields())
                 pipe.expireat(keys.task(task.task_id), expire_at)
-            pipe.zadd(JOBS, {job_id: now})
+            pipe.zadd(JOBS, {job_id: expire_at})
             if tasks:
-                pipe.sadd(ACTIVE, job_id)
+                pipe.zadd(ACTIVE, {job_id: expire_at})
             enqueue_tasks(self.queue, self.settings, job_id, [t.task_id for t in tasks], pipe)
             pipe.execute()
         return record["status"]
@@ -127,17 +141,27 @@ class JobStore:
         """The phases of the job's running tasks."""
         return self.redis.hvals(JobKeys(job_id).running)
 
+    def status(self, job_id: str) -> str | None:
+        """The job's stored status (None for an unknown or expired id)."""
+        return self.redis.hget(JobKeys(job_id).job, "status")
+
     def job_ids(self, limit: int) -> list[str]:
-        """The newest job ids, dropping the ones whose keys expired."""
-        ids = self.redis.zrevrange(JOBS, 0, limit - 1)
-        with self.redis.pipeline(transaction=False) as pipe:
-            for job_id in ids:
-                pipe.exists(JobKeys(job_id).job)
-            alive = pipe.execute()
-        gone = [job_id for job_id, ok in zip(ids, alive, strict=True) if not ok]
-        if gone:
-            self.redis.zrem(JOBS, *gone)
-        return [job_id for job_id, ok in zip(ids, alive, strict=True) if ok]
+        """The newest job ids, after dropping the expired ones from the index (scored by their
+        expiry, like RQ's registries)."""
+        self.redis.zremrangebyscore(JOBS, "-inf", time.time())
+        return self.redis.zrevrange(JOBS, 0, limit - 1)
+
+    def remove(self, job_id: str) -> int:
+        """Delete an ended job's keys and its index entry; returns how many keys went."""
+        prefix = JobKeys(job_id).prefix
+        keys = [prefix, *self.redis.scan_iter(match=f"{prefix}:*", count=1000)]
+        with self.redis.pipeline() as pipe:
+            pipe.zrem(JOBS, job_id)
+            pipe.zrem(ACTIVE, job_id)
+            for k in range(0, len(keys), 1000):
+                pipe.unlink(*keys[k:k + 1000])
+            pipe.execute()
+        return len(keys)
 
     def end(self, job_id: str, status: str, error: str = "") -> str:
         """Move a queued or running job to ``status``; returns the status it has afterwards."""
@@ -145,8 +169,9 @@ class JobStore:
         return self._end(keys=[keys.job, ACTIVE], args=[job_id, status, error])
 
     def active_jobs(self) -> list[str]:
-        """Ids of the jobs that still have pending tasks."""
-        return list(self.redis.smembers(ACTIVE))
+        """Ids of the jobs that still have pending tasks (an entry goes when its job expires)."""
+        self.redis.zremrangebyscore(ACTIVE, "-inf", time.time())
+        return self.redis.zrange(ACTIVE, 0, -1)
 
     # tasks
 
@@ -177,8 +202,15 @@ class JobStore:
         self._release(keys=[keys.task(task_id), keys.running, keys.lease(task_id)],
                       args=[task_id, token])
 
-    def commit(self, job_id: str, task_id: str, outcome: Outcome) -> bool:
-        """Record a task's outcome and enqueue its children, once; False for a repeated commit."""
+    def commit(self, job_id: str, task_id: str, token: str, outcome: Outcome) -> bool:
+        """Record a task's outcome and enqueue the children it keeps, once, if ``token`` still
+        holds the task's lease; False for a repeated or stale commit (a no-op).
+
+        Under a WATCH of the task, its lease and the job, the children are chosen here, so that
+        only the registered ones get an RQ job: none unless the job is running; past the job's
+        deadline none, and otherwise none that paves with no budget left. Dropping one (or an
+        outcome ``cut`` short) truncates the job.
+        """
         keys = JobKeys(job_id)
         members: dict[str, list[str]] = {}
         tally: Counter = Counter()
@@ -186,33 +218,37 @@ class JobStore:
             for kind, value in r.indexes:
                 members.setdefault(keys.index(kind, value), []).append(r.key)
             tally.update(r.tally)
-        head = json.dumps({
-            "index": members,
-            "ranked": [f"{r.rank} {r.key}" for r in outcome.records],
-            "tally": tally,
-            "children": [[keys.task(t.task_id), int(len(t.boxes) > 0),
-                          [str(x) for kv in t.fields().items() for x in kv]]
-                         for t in outcome.children],
-            "found": outcome.found,
-            "classified": outcome.classified,
-            "processed": outcome.processed,
-        })
         boxes = [x for r in outcome.records for x in (r.key, r.record)]
         with self.redis.pipeline() as pipe:
             while True:
                 try:
-                    pipe.watch(keys.task(task_id))
-                    if pipe.hget(keys.task(task_id), "state") in (None, "done"):
+                    pipe.watch(keys.task(task_id), keys.lease(task_id), keys.job)
+                    if (pipe.hget(keys.task(task_id), "state") in (None, "done")
+                            or pipe.get(keys.lease(task_id)) != token):
                         return False
+                    status, deadline = pipe.hmget(keys.job, "status", "deadline")
+                    kept = kept_children(outcome.children, status, deadline)
+                    head = json.dumps({
+                        "index": members,
+                        "ranked": [f"{r.rank} {r.key}" for r in outcome.records],
+                        "tally": tally,
+                        "children": [[keys.task(t.task_id),
+                                      [str(x) for kv in t.fields().items() for x in kv]]
+                                     for t in kept],
+                        "truncate": int(outcome.cut or len(kept) < len(outcome.children)),
+                        "found": outcome.found,
+                        "classified": outcome.classified,
+                        "processed": outcome.processed,
+                    })
                     pipe.multi()
                     self._commit(
                         keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id),
                               keys.boxes, keys.order, ACTIVE, keys.result_order, keys.tally],
-                        args=[task_id, job_id, head, *boxes],
+                        args=[task_id, job_id, token, head, *boxes],
                         client=pipe,
                     )
                     enqueue_tasks(self.queue, self.settings, job_id,
-                                  [t.task_id for t in outcome.children], pipe)
+                                  [t.task_id for t in kept], pipe)
                     pipe.execute()
                     return True
                 except WatchError:

@@ -67,7 +67,7 @@ def job_info(store: JobStore, job_id: str, job: dict[str, str]) -> JobInfo:
         id=job_id,
         status=status_of(job, phases),
         mechanism=job["name"],
-        options=JobOptions.model_validate_json(job["options"]),
+        options=JobOptions.model_construct(**json.loads(job["options"])),
         progress=progress,
         summary=job_summary(store, job_id, job),
         error=job.get("error") or None,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from fastapi.testclient import TestClient
 from service_support import free_port, mechanism, submit
@@ -43,11 +45,78 @@ def test_schema_violations_name_the_field(client, body, loc):
     assert [e["loc"] for e in detail(client.post("/v1/jobs", json=body))] == [loc]
 
 
-@pytest.mark.parametrize("sigma", [0, -0.1])
-def test_sigma_must_be_positive(client, sigma):
+@pytest.mark.parametrize("sigma", [0, -0.1, 1e-7, 1001])
+def test_sigma_must_be_within_its_bounds(client, sigma):
     [error] = detail(client.post("/v1/jobs", json={"mechanism": mechanism("fourbar"),
                                                    "options": {"sigma": sigma}}))
-    assert error["loc"] == ["body", "options", "sigma"] and "greater than 0" in error["msg"]
+    assert error["loc"] == ["body", "options", "sigma"] and "than or equal to" in error["msg"]
+
+
+def post_raw(client, text: str):
+    """POST a request body given as JSON text (which may hold NaN and Infinity)."""
+    return client.post("/v1/jobs", content=text.encode(),
+                       headers={"content-type": "application/json"})
+
+
+@pytest.mark.parametrize(("options", "field"), [
+    ('{"sigma": NaN}', "sigma"),
+    ('{"sigma": Infinity}', "sigma"),
+    ('{"sigma": 1e999}', "sigma"),
+    ('{"sigma": 1e-320}', "sigma"),
+    ('{"max_seconds": -Infinity}', "max_seconds"),
+    ('{"max_seconds": NaN}', "max_seconds"),
+    ('{"refine_floor": 1e-300}', "refine_floor"),
+    ('{"max_boxes": NaN}', "max_boxes"),
+])
+def test_non_finite_or_out_of_range_options_are_422_naming_the_field(client, options, field):
+    mech = json.dumps(mechanism("fourbar"))
+    response = post_raw(client, f'{{"mechanism": {mech}, "options": {options}}}')
+    [error] = detail(response)
+    assert error["loc"] == ["body", "options", field]
+    assert response.headers["content-type"] == "application/json"
+    json.loads(response.text)  # strict JSON: no NaN or Infinity in the answer
+
+
+def test_nan_in_the_mechanism_is_422(client):
+    mech = json.dumps(mechanism("fourbar")).replace('"role": "output"',
+                                                    '"role": "output", "range": [NaN, 1]')
+    [error] = detail(post_raw(client, f'{{"mechanism": {mech}}}'))
+    assert error["loc"][:3] == ["body", "mechanism", "variables"]
+
+
+def test_server_limits_are_the_default_and_the_maximum(client, service_settings):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.2)
+    options = client.get(f"/v1/jobs/{job_id}").json()["options"]
+    assert options["max_seconds"] == service_settings.max_seconds
+    assert options["max_boxes"] == service_settings.max_boxes
+    too_long = {"max_seconds": service_settings.max_seconds + 1,
+                "max_boxes": service_settings.max_boxes + 1}
+    errors = detail(client.post("/v1/jobs", json={"mechanism": mechanism("fourbar"),
+                                                  "options": too_long}))
+    assert [e["loc"] for e in errors] == [["body", "options", "max_seconds"],
+                                          ["body", "options", "max_boxes"]]
+    assert "SINGMAP_MAX_SECONDS" in errors[0]["msg"]
+
+
+def test_max_boxes_is_dealt_to_the_initial_tasks(client):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05, max_boxes=100)
+    store = client.app.state.store
+    job = store.job(job_id)
+    budgets = [int(store.redis.hget(k, "budget"))
+               for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
+    assert len(budgets) > 1
+    assert sum(budgets) + int(job["boxes_processed"]) == 100
+    assert max(budgets) - min(budgets) <= 1
+
+
+@pytest.mark.parametrize("bound", [1e10, -2e6])
+def test_huge_real_range_is_422_naming_the_variable(client, bound):
+    mech = mechanism("planar_2dof")
+    k = next(i for i, v in enumerate(mech["variables"]) if v["kind"] == "real")
+    mech["variables"][k]["range"] = [-abs(bound), abs(bound)] if bound < 0 else [0, bound]
+    [error] = detail(client.post("/v1/jobs", json={"mechanism": mech}))
+    assert error["loc"] == ["body", "mechanism", "variables", k, "range"]
+    assert "at most 1e+06" in error["msg"]
 
 
 def test_bad_equation_names_its_index(client):
@@ -78,6 +147,16 @@ def test_unknown_job_is_404(client):
         assert "nope" in response.json()["detail"]
 
 
+@pytest.mark.parametrize("suffix", [":tally", ":order", ":running", ":boxes"])
+def test_a_malformed_job_id_is_404_and_reads_no_sub_key(client, suffix):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.2)
+    for path in ("", "/boxes", "/result"):
+        response = client.get(f"/v1/jobs/{job_id}{suffix}{path}")
+        assert response.status_code == 404, (path, response.text)
+    assert client.delete(f"/v1/jobs/{job_id}{suffix}").status_code == 404
+    assert client.get(f"/v1/jobs/{job_id}").json()["status"] == "queued"
+
+
 def test_body_over_the_limit_is_413(redis_url, service_settings):
     small = TestClient(create_app(service_settings.model_copy(update={"max_body_bytes": 2000})))
     mech = mechanism("fourbar")
@@ -105,7 +184,7 @@ def test_healthz_reports_redis(client, service_settings):
         update={"redis_url": f"redis://127.0.0.1:{free_port()}/0"})))
     response = cut_off.get("/healthz")
     assert response.status_code == 503 and response.json()["status"] == "error"
-    response = cut_off.get("/v1/jobs/some-id")
+    response = cut_off.get(f"/v1/jobs/{'a' * 22}")
     assert response.status_code == 503 and "job store unavailable" in response.json()["detail"]
 
 
@@ -115,6 +194,13 @@ def test_openapi_documents_the_contract(client):
             "/v1/jobs/{job_id}/result", "/healthz"} <= schema["paths"].keys()
     post = schema["paths"]["/v1/jobs"]["post"]
     assert "202" in post["responses"] and "422" in post["responses"]
+    for path, method, codes in [("/v1/jobs", "post", {"401", "413", "422", "503"}),
+                                ("/v1/jobs", "get", {"401", "422", "503"}),
+                                ("/v1/jobs/{job_id}", "get", {"401", "404", "503"}),
+                                ("/v1/jobs/{job_id}", "delete", {"204", "401", "404", "503"}),
+                                ("/v1/jobs/{job_id}/boxes", "get", {"401", "404", "422"}),
+                                ("/v1/jobs/{job_id}/result", "get", {"401", "404", "409"})]:
+        assert codes <= schema["paths"][path][method]["responses"].keys(), (path, method)
     assert schema["components"]["schemas"]["JobRequest"]["examples"]
 
 

@@ -82,6 +82,7 @@ def test_max_boxes_truncates(client, fleet):
     job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False, max_boxes=400)
     info = wait_until(client, job_id)
     assert info["status"] == "truncated", info
+    assert info["progress"]["boxes_processed"] <= 400
     boxes = all_boxes(client, job_id)
     assert len(boxes) > 0
     assert len(boxes) == info["progress"]["boxes_found"]
@@ -103,13 +104,14 @@ def test_cancel_stops_the_job(client, fleet):
     response = client.delete(f"/v1/jobs/{job_id}")
     assert response.status_code == 200
     assert response.json()["status"] == "cancelled"
-    assert client.delete(f"/v1/jobs/{job_id}").status_code == 409
     # every remaining task ends within about one time slice, without work
     info = wait_until(client, job_id, ended=(), timeout=20,
                       until=lambda info: info["progress"]["tasks_running"] == 0 and
                       client.app.state.store.queue.count == 0)
     assert info["status"] == "cancelled"
     assert client.get(f"/v1/jobs/{job_id}/result").status_code == 409
+    assert client.delete(f"/v1/jobs/{job_id}").status_code == 204  # an ended job: removed
+    assert client.get(f"/v1/jobs/{job_id}").status_code == 404
 
 
 def test_status_and_listing(client, fleet):

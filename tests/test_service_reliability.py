@@ -64,7 +64,7 @@ def test_a_task_run_again_changes_nothing(client, fleet):
     task_ids = [k.rsplit(":", 1)[1] for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
     summary = client.get(f"/v1/jobs/{job_id}").json()["summary"]
     stale = Outcome(records=[stray("fake")])
-    assert not any(store.commit(job_id, task_id, stale) for task_id in task_ids)
+    assert not any(store.commit(job_id, task_id, "stale", stale) for task_id in task_ids)
     with store.redis.pipeline() as pipe:
         enqueue_tasks(store.queue, store.settings, job_id, task_ids, pipe)
         pipe.execute()
@@ -86,7 +86,7 @@ def test_lost_lease_first_commit_wins(client, fleet):
     info = wait_until(client, job_id)
     late = Outcome(records=[stray("late")],
                    children=[Task("inverse.0.0", "inverse", boxes=np.array([[[0.0], [1.0]]]))])
-    assert store.commit(job_id, "inverse.0", late) is False
+    assert store.commit(job_id, "inverse.0", "stale-worker", late) is False
     assert info["status"] == "done"
     assert box_set(all_boxes(client, job_id, limit=100)) == box_set(solved_records("arm2r", 0.5))
 

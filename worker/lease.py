@@ -24,25 +24,32 @@ log = logging.getLogger(__name__)
 
 
 class Lease:
-    """Context manager: extends a task's lease every third of its length while the task runs."""
+    """Context manager: extends a task's lease every third of its length while the task runs;
+    ``lost`` once a heartbeat found the lease taken (the task's commit will then be refused)."""
 
     def __init__(self, store: JobStore, job_id: str, task_id: str, token: str):
         self.store, self.job_id, self.task_id, self.token = store, job_id, task_id, token
         self.phase = "solving"
+        self.lost = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._beat, name=f"lease {task_id}", daemon=True)
 
     def set_phase(self, phase: str) -> None:
         """Record the task's phase (``solving`` or ``classifying``) now."""
         self.phase = phase
-        self.store.heartbeat(self.job_id, self.task_id, self.token, phase)
+        self._extend()
+
+    def _extend(self) -> None:
+        """One heartbeat; notes (and logs) a lost lease."""
+        if not self.store.heartbeat(self.job_id, self.task_id, self.token, self.phase):
+            self.lost = True
+            log.warning("task %s of job %s lost its lease", self.task_id, self.job_id)
 
     def _beat(self) -> None:
         """Heartbeat loop of the background thread."""
         while not self._stop.wait(self.store.settings.lease_seconds / 3):
             try:
-                if not self.store.heartbeat(self.job_id, self.task_id, self.token, self.phase):
-                    log.warning("task %s of job %s lost its lease", self.task_id, self.job_id)
+                self._extend()
             except RedisError as err:
                 log.warning("heartbeat of task %s failed (%s); trying again", self.task_id, err)
 

@@ -6,16 +6,17 @@ from service.config import Settings
 from service.store import Task
 from solver.paver import Limits
 from worker.context import JobContext
-from worker.split import split_work
+from worker.split import deal_budget, split_work
 
 
 def initial_tasks(context: JobContext, settings: Settings,
-                  max_boxes: int | None) -> tuple[list[Task], int, int]:
+                  max_boxes: int) -> tuple[list[Task], int, int]:
     """Tasks covering every system's initial box, and the boxes the pre-pave processed and found.
 
-    Solution boxes found by the pre-pave go into tasks that only classify them.
+    Solution boxes found by the pre-pave go into tasks that only classify them; what is left of
+    ``max_boxes`` is dealt to the tasks that pave.
     """
-    budget = settings.prepave_boxes if max_boxes is None else min(settings.prepave_boxes, max_boxes)
+    budget = min(settings.prepave_boxes, max_boxes)
     tasks: list[Task] = []
     processed = found = 0
     for source, paver in context.pavers.items():
@@ -25,4 +26,4 @@ def initial_tasks(context: JobContext, settings: Settings,
         found += len(result.solutions)
         tasks += split_work(source, source, result.frontier, result.solutions,
                             settings.initial_tasks, settings.classify_boxes)
-    return tasks, processed, found
+    return deal_budget(tasks, max(0, max_boxes - processed)), processed, found

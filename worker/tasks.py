@@ -38,7 +38,7 @@ def run_task(job_id: str, task_id: str) -> str:
             if status == "running":
                 outcome = execute(context_for(job_id, job), job, task_id, task, lease,
                                   jobs.settings)
-            committed = jobs.commit(job_id, task_id, outcome)
+            committed = jobs.commit(job_id, task_id, token, outcome)
     except BaseException:
         jobs.release(job_id, task_id, token)
         raise

@@ -22,6 +22,7 @@ from solver.model.expr import RESERVED, ExprError, Symbols, parse_equation, pars
 MAX_FILE_BYTES = 1_000_000
 ANGLE_TOLERANCE = 1e-9
 TWO_PI = 2.0 * math.pi
+MAX_REAL = 1e6  # |bound| of a real variable: beyond it the LP relaxations lose their precision
 ROLES = ("output", "input", "passive")
 
 
@@ -92,6 +93,8 @@ class Variable(BaseModel):
                 raise MechanismError("value", "the value must be finite")
             if self.kind == "angle" and abs(self.value) > math.pi + ANGLE_TOLERANCE:
                 raise MechanismError("value", "an angle value must be in [-pi, pi]")
+            if abs(self.value) > MAX_REAL:
+                raise MechanismError("value", f"|value| is at most {MAX_REAL:g}")
             return self
         if self.range is None:
             if self.kind == "real":
@@ -102,6 +105,9 @@ class Variable(BaseModel):
             raise MechanismError("range", "the range must be finite")
         if lo > hi:
             raise MechanismError("range", f"inverted range [{lo:g}, {hi:g}]")
+        if max(abs(lo), abs(hi)) > MAX_REAL:
+            raise MechanismError("range", f"range [{lo:g}, {hi:g}]: |bound| is at most "
+                                          f"{MAX_REAL:g}")
         if lo == hi:
             raise MechanismError("range", f"empty range [{lo:g}, {hi:g}]; to fix a variable "
                                           "give \"value\" instead")
