@@ -1,14 +1,15 @@
-# One image for the singmap API (uvicorn) and its RQ workers; docker-compose.yml picks the command.
-FROM python:3.11-slim
+# One image for the singmap API and its RQ workers; docker-compose.yml picks the command.
+# The base image is pinned to an exact tag and the dependencies to constraints.txt.
+FROM python:3.11.7-slim-bookworm
 
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1
 WORKDIR /app
-COPY pyproject.toml README.md ./
+COPY pyproject.toml README.md constraints.txt ./
 COPY solver solver
 COPY service service
 COPY worker worker
-RUN pip install --no-cache-dir . && useradd --create-home --uid 1000 singmap
+RUN pip install --no-cache-dir -c constraints.txt . && useradd --create-home --uid 1000 singmap
 USER singmap
 
 EXPOSE 8000
-CMD ["uvicorn", "service.app:app", "--host", "0.0.0.0", "--port", "8000"]
+CMD ["singmap", "serve", "--host", "0.0.0.0", "--port", "8000"]

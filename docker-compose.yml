@@ -3,9 +3,12 @@
 # See docs/service.md (also for workers on other machines against this Redis).
 services:
   redis:
-    image: redis:7
+    image: redis:7.2.4
+    # maxmemory: at most half the container's memory (an AOF rewrite forks, and copy-on-write
+    # can double the footprint); size it to the jobs kept for SINGMAP_JOB_TTL (docs/service.md)
     command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec",
-              "--maxmemory-policy", "noeviction"]
+              "--maxmemory", "${REDIS_MAXMEMORY:-1gb}", "--maxmemory-policy", "noeviction"]
+    mem_limit: ${REDIS_MEM_LIMIT:-2g}
     volumes:
       - redis-data:/data
     # no "ports": Redis is reachable only inside the compose network
@@ -18,7 +21,8 @@ services:
 
   api:
     build: .
-    command: ["uvicorn", "service.app:app", "--host", "0.0.0.0", "--port", "8000"]
+    # warns at start when SINGMAP_API_TOKEN is empty: the port is published
+    command: ["singmap", "serve", "--host", "0.0.0.0", "--port", "8000"]
     environment:
       REDIS_URL: redis://redis:6379/0
       SINGMAP_API_TOKEN: ${SINGMAP_API_TOKEN:-}
@@ -45,6 +49,14 @@ services:
     depends_on:
       redis:
         condition: service_healthy
+    # Redis answers and this container has a live RQ worker (registered, heartbeat current,
+    # process running)
+    healthcheck:
+      test: ["CMD", "python", "-m", "worker", "--check"]
+      interval: 30s
+      timeout: 10s
+      start_period: 20s
+      retries: 3
     # SIGTERM: RQ's warm shutdown lets each process finish its task (at most one time slice
     # plus its classification); a task cut off anyway is re-run elsewhere when its lease expires
     stop_grace_period: 2m

@@ -1,4 +1,5 @@
-"""The FastAPI app: ``/v1/jobs`` (submit, poll, boxes, result, cancel) and ``/healthz``.
+"""The FastAPI app: ``/v1/jobs`` (submit, poll, boxes, result, cancel), ``/healthz`` and
+``/metrics``.
 
 ``uvicorn service.app:app`` serves it with settings from the environment; tests and
 ``singmap serve`` build their own with :func:`create_app`.
@@ -15,10 +16,12 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
 from redis.exceptions import RedisError
 
+from service.access import RequestLog, configure_logging
 from service.config import Settings
 from service.errors import answers, mechanism_invalid, validation_failed
 from service.keys import JOB_ID, new_job_id
 from service.limits import bounded
+from service.metrics import add_metrics
 from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
 from service.security import BodyLimit, require_token
 from service.store import TERMINAL, JobStore, connect
@@ -193,6 +196,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app.add_exception_handler(RequestValidationError, validation_failed)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    add_metrics(app, app.state.store)
+    configure_logging()
+    app.add_middleware(RequestLog)
     return app
 
 

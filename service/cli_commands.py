@@ -23,9 +23,17 @@ class ServiceError(OSError):
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000) -> None:
-    """Run the API with uvicorn until interrupted (settings from the environment)."""
+    """Run the API with uvicorn until interrupted (settings from the environment); warns when
+    it listens beyond loopback without a token."""
     import uvicorn
 
+    from service.access import configure_logging, exposure_warning, log
+    from service.config import Settings
+
+    warning = exposure_warning(host, Settings.from_env())
+    if warning:
+        configure_logging()
+        log.warning(warning)
     uvicorn.run("service.app:app", host=host, port=port)
 
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 ROOT = "singmap"
 JOBS = f"{ROOT}:jobs"
 ACTIVE = f"{ROOT}:live"
+TASK_SECONDS = f"{ROOT}:metrics:task_seconds"  # hash: histogram bucket -> tasks, and "sum"
 JOB_ID = re.compile(r"[A-Za-z0-9_-]{22}")
 """What :func:`new_job_id` makes; any other id names no job (and reads no key)."""
 

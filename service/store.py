@@ -16,6 +16,7 @@ from rq.job import Job
 from service import scripts
 from service.config import Settings
 from service.keys import ACTIVE, JOBS, JobKeys
+from service.metrics import observe_task
 from service.wire import encode_boxes
 from worker.enqueue import enqueue_tasks
 
@@ -60,7 +61,8 @@ class BoxRecord:
 @dataclass
 class Outcome:
     """What a task run produced: its box records, the tasks it leaves, and counters; ``cut``
-    when it stopped before classifying all its boxes (the job then ends truncated)."""
+    when it stopped before classifying all its boxes (the job then ends truncated); ``seconds``
+    its run time."""
 
     records: list[BoxRecord] = field(default_factory=list)
     children: list[Task] = field(default_factory=list)
@@ -68,6 +70,7 @@ class Outcome:
     classified: int = 0
     processed: int = 0
     cut: bool = False
+    seconds: float = 0.0
 
 
 def kept_children(children: list[Task], status: str | None,
@@ -145,11 +148,11 @@ class JobStore:
         """The job's stored status (None for an unknown or expired id)."""
         return self.redis.hget(JobKeys(job_id).job, "status")
 
-    def job_ids(self, limit: int) -> list[str]:
-        """The newest job ids, after dropping the expired ones from the index (scored by their
-        expiry, like RQ's registries)."""
+    def job_ids(self, limit: int | None = None) -> list[str]:
+        """The newest job ids (all of them without ``limit``), after dropping the expired ones
+        from the index (scored by their expiry, like RQ's registries)."""
         self.redis.zremrangebyscore(JOBS, "-inf", time.time())
-        return self.redis.zrevrange(JOBS, 0, limit - 1)
+        return self.redis.zrevrange(JOBS, 0, -1 if limit is None else limit - 1)
 
     def remove(self, job_id: str) -> int:
         """Delete an ended job's keys and its index entry; returns how many keys went."""
@@ -249,6 +252,7 @@ class JobStore:
                     )
                     enqueue_tasks(self.queue, self.settings, job_id,
                                   [t.task_id for t in kept], pipe)
+                    observe_task(pipe, outcome.seconds)
                     pipe.execute()
                     return True
                 except WatchError:

@@ -98,14 +98,15 @@ def test_server_limits_are_the_default_and_the_maximum(client, service_settings)
     assert "SINGMAP_MAX_SECONDS" in errors[0]["msg"]
 
 
-def test_max_boxes_is_dealt_to_the_initial_tasks(client):
-    job_id = submit(client, mechanism("fourbar"), sigma=0.05, max_boxes=100)
+@pytest.mark.parametrize("max_boxes", [100, 3])
+def test_max_boxes_is_dealt_to_the_initial_tasks(client, max_boxes):
+    job_id = submit(client, mechanism("fourbar"), sigma=0.05, max_boxes=max_boxes)
     store = client.app.state.store
     job = store.job(job_id)
     budgets = [int(store.redis.hget(k, "budget"))
                for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
     assert len(budgets) > 1
-    assert sum(budgets) + int(job["boxes_processed"]) == 100
+    assert sum(budgets) + int(job["boxes_processed"]) == max_boxes
     assert max(budgets) - min(budgets) <= 1
 
 

@@ -16,14 +16,14 @@ def initial_tasks(context: JobContext, settings: Settings,
     Solution boxes found by the pre-pave go into tasks that only classify them; what is left of
     ``max_boxes`` is dealt to the tasks that pave.
     """
-    budget = min(settings.prepave_boxes, max_boxes)
     tasks: list[Task] = []
     processed = found = 0
     for source, paver in context.pavers.items():
+        budget = min(settings.prepave_boxes, max_boxes - processed)
         limits = Limits(max_boxes=budget, max_seconds=settings.prepave_seconds)
         result = paver.run(context.sigma, None, limits)
         processed += result.stats.boxes_processed
         found += len(result.solutions)
         tasks += split_work(source, source, result.frontier, result.solutions,
                             settings.initial_tasks, settings.classify_boxes)
-    return deal_budget(tasks, max(0, max_boxes - processed)), processed, found
+    return deal_budget(tasks, max_boxes - processed), processed, found

@@ -36,6 +36,7 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
     that go back on the queue as new tasks.  Classification stops early when the job is no longer
     running, its deadline has passed or the lease was lost (``Outcome.cut``).
     """
+    started = time.perf_counter()
     system = task["system"]
     paver = context.pavers[system]
     n_x = paver.system.n_x
@@ -60,6 +61,7 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
         classified=done if context.classify else 0,
         processed=result.stats.boxes_processed,
         cut=done < len(own),
+        seconds=time.perf_counter() - started,
     )
 
 
