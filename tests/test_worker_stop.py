@@ -1,0 +1,69 @@
+"""A running task stops classifying when its job is cancelled, past its deadline, or its lease
+is lost: the check between boxes (or refinements) and what the commit then makes of it."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from service_support import mechanism, submit
+
+from service.keys import JobKeys
+from service.store import Outcome
+from solver import pipeline
+from worker.context import build_context
+from worker.lease import Lease
+from worker.solve import CLASSIFY_BATCH, classified, stop_check
+
+
+@pytest.fixture(scope="module")
+def arm2r():
+    """The arm2r context at sigma 0.5 and its solution records (more than a batch)."""
+    context = build_context(mechanism("arm2r"), 0.5, True)
+    records = pipeline.solve(context.model, "singular", sigma=0.5, processes=1)[0]
+    assert len(records) > CLASSIFY_BATCH
+    return context, records
+
+
+def stop_after(checks: int):
+    """A stop check that says stop from its ``checks + 1``-th call on."""
+    calls = []
+
+    def stop() -> bool:
+        calls.append(1)
+        return len(calls) > checks
+
+    return stop
+
+
+@pytest.mark.parametrize(("floor", "covered"), [(None, CLASSIFY_BATCH), ("0.01", 1)])
+def test_classification_stops_at_the_next_box(arm2r, floor, covered):
+    context, records = arm2r
+    leaves, done = classified(context, records, floor, stop_after(1))
+    assert done == covered and len(leaves) >= covered
+    assert all("confirmed" in leaf for leaf in leaves)
+    _, done = classified(context, records[:3], floor, stop_after(10))
+    assert done == 3
+
+
+def test_a_task_stops_once_cancelled_past_its_deadline_or_without_its_lease(client):
+    store = client.app.state.store
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5, max_seconds=600)
+    assert store.claim(job_id, "inverse.0", "tok") == "running"
+    lease = Lease(store, job_id, "inverse.0", "tok")
+    job = store.job(job_id)
+    assert stop_check(lease, job)() is False
+    assert stop_check(lease, {**job, "deadline": str(time.time() - 1)})() is True
+    lease.lost = True
+    assert stop_check(lease, job)() is True
+    lease.lost = False
+    client.delete(f"/v1/jobs/{job_id}")
+    assert stop_check(lease, job)() is True
+
+
+def test_a_cut_outcome_truncates_the_job(client):
+    store = client.app.state.store
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5)
+    assert store.claim(job_id, "inverse.0", "tok") == "running"
+    assert store.commit(job_id, "inverse.0", "tok", Outcome(cut=True))
+    assert store.redis.hget(JobKeys(job_id).job, "truncated") == "1"
