@@ -9,6 +9,7 @@ from fastapi.testclient import TestClient
 from service_support import free_port, mechanism, submit
 
 from service.app import create_app
+from service.store import BoxRecord, Outcome
 from service.views import joined, status_of
 
 
@@ -148,14 +149,19 @@ def test_unknown_job_is_404(client):
         assert "nope" in response.json()["detail"]
 
 
-@pytest.mark.parametrize("suffix", [":tally", ":order", ":running", ":boxes"])
+@pytest.mark.parametrize("suffix", [":tally", ":order", ":boxes", ":running", ":task:inverse.1"])
 def test_a_malformed_job_id_is_404_and_reads_no_sub_key(client, suffix):
-    job_id = submit(client, mechanism("fourbar"), sigma=0.2)
+    store = client.app.state.store
+    job_id = submit(client, mechanism("arm2r"), sigma=0.5)
+    assert store.claim(job_id, "inverse.0", "tok") == "running"
+    record = BoxRecord("k", json.dumps({"source": "inverse"}), (), "inverse", ("source inverse",))
+    assert store.commit(job_id, "inverse.0", "tok", Outcome(records=[record]))
+    assert store.claim(job_id, "inverse.1", "tok") == "running"  # every sub-key exists now
     for path in ("", "/boxes", "/result"):
         response = client.get(f"/v1/jobs/{job_id}{suffix}{path}")
         assert response.status_code == 404, (path, response.text)
     assert client.delete(f"/v1/jobs/{job_id}{suffix}").status_code == 404
-    assert client.get(f"/v1/jobs/{job_id}").json()["status"] == "queued"
+    assert client.get(f"/v1/jobs/{job_id}").json()["status"] == "solving"
 
 
 def test_body_over_the_limit_is_413(redis_url, service_settings):
