@@ -47,7 +47,7 @@ def stored_job(store: JobStore, job_id: str) -> dict[str, str]:
     """A job's hash, or 404 (a malformed id reads no key)."""
     job = store.job(job_id) if JOB_ID.fullmatch(job_id) else None
     if job is None:
-        raise HTTPException(404, f"no job with id '{job_id}' (unknown or expired)")
+        raise HTTPException(404, f"no job with id '{job_id}' (unknown, expired or removed)")
     return job
 
 

@@ -154,8 +154,8 @@ class JobStore:
         self.redis.zremrangebyscore(JOBS, "-inf", time.time())
         return self.redis.zrevrange(JOBS, 0, -1 if limit is None else limit - 1)
 
-    def remove(self, job_id: str) -> int:
-        """Delete an ended job's keys and its index entry; returns how many keys went."""
+    def remove(self, job_id: str) -> None:
+        """Delete an ended job's keys and its index entries."""
         prefix = JobKeys(job_id).prefix
         keys = [prefix, *self.redis.scan_iter(match=f"{prefix}:*", count=1000)]
         with self.redis.pipeline() as pipe:
@@ -164,7 +164,6 @@ class JobStore:
             for k in range(0, len(keys), 1000):
                 pipe.unlink(*keys[k:k + 1000])
             pipe.execute()
-        return len(keys)
 
     def end(self, job_id: str, status: str, error: str = "") -> str:
         """Move a queued or running job to ``status``; returns the status it has afterwards."""
