@@ -49,10 +49,7 @@ class StoreCollector(Collector):
             for job_id in ids:
                 pipe.hmget(JobKeys(job_id).job, "status", "boxes_processed")
             rows = pipe.execute()
-        with redis.pipeline(transaction=False) as pipe:
-            for job_id in self.store.active_jobs():
-                pipe.hlen(JobKeys(job_id).running)
-            running = sum(pipe.execute())
+        running = sum(len(self.store.phases(job_id)) for job_id in self.store.active_jobs())
         by_status = Counter(status for status, _ in rows if status)
         jobs = GaugeMetricFamily("singmap_jobs", "Jobs kept in Redis, by status.",
                                  labels=["status"])

@@ -141,8 +141,15 @@ class JobStore:
         return self.redis.hgetall(JobKeys(job_id).job) or None
 
     def phases(self, job_id: str) -> list[str]:
-        """The phases of the job's running tasks."""
-        return self.redis.hvals(JobKeys(job_id).running)
+        """The phases of the job's running tasks whose lease is alive (a task of a dead worker
+        drops out when its lease expires, also in a cancelled job, which the reaper skips)."""
+        keys = JobKeys(job_id)
+        running = self.redis.hgetall(keys.running)
+        with self.redis.pipeline(transaction=False) as pipe:
+            for task_id in running:
+                pipe.exists(keys.lease(task_id))
+            alive = pipe.execute()
+        return [phase for phase, held in zip(running.values(), alive, strict=True) if held]
 
     def status(self, job_id: str) -> str | None:
         """The job's stored status (None for an unknown or expired id)."""

@@ -62,6 +62,8 @@ def test_the_running_hash_expires_with_the_job(client):
     running = JobKeys(job_id).running
     assert store.redis.hkeys(running) == [TASK]  # its worker died: the entry stays ...
     assert 0 < store.redis.ttl(running) <= store.settings.job_ttl  # ... until the job expires
+    store.redis.delete(JobKeys(job_id).lease(TASK))  # and its lease expired
+    assert client.get(f"/v1/jobs/{job_id}").json()["progress"]["tasks_running"] == 0
 
 
 def paving(task_id: str, budget: int) -> Task:
