@@ -1,5 +1,6 @@
 """The FastAPI app: ``/v1/jobs`` (submit, poll, boxes, result, view, cancel), the job list at
-``/``, ``/healthz``, and ``/docs`` served with its own assets (fastapi-offline: no CDN).
+``/``, ``/healthz``, ``/metrics``, and ``/docs`` served with its own assets (fastapi-offline: no
+CDN).
 
 ``uvicorn service.app:app`` serves it with settings from the environment; tests and
 ``singmap serve`` build their own with :func:`create_app`.
@@ -8,17 +9,21 @@
 from __future__ import annotations
 
 import json
-import secrets
 import time
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, HTTPException, Query, Request, Response
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse, StreamingResponse
 from fastapi_offline import FastAPIOffline
 from redis.exceptions import RedisError
 
+from service.access import RequestLog, configure_logging
 from service.config import Settings
-from service.errors import mechanism_invalid
+from service.errors import answers, mechanism_invalid, validation_failed
+from service.keys import JOB_ID, new_job_id
+from service.limits import bounded
+from service.metrics import add_metrics
 from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
 from service.pages import index_page, job_page
 from service.security import BodyLimit, require_token
@@ -43,10 +48,10 @@ Store = Annotated[JobStore, Depends(get_store)]
 
 
 def stored_job(store: JobStore, job_id: str) -> dict[str, str]:
-    """A job's hash, or 404."""
-    job = store.job(job_id)
+    """A job's hash, or 404 (a malformed id reads no key)."""
+    job = store.job(job_id) if JOB_ID.fullmatch(job_id) else None
     if job is None:
-        raise HTTPException(404, f"no job with id '{job_id}' (unknown or expired)")
+        raise HTTPException(404, f"no job with id '{job_id}' (unknown, expired or removed)")
     return job
 
 
@@ -61,17 +66,17 @@ def class_value(text: str, name: str) -> str:
 
 
 @router.post("/jobs", status_code=202, response_model=JobAccepted,
-             responses={413: {"description": "Body too large"}})
+             responses=answers(401, 413, 503))
 def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
     """Validate and compile the mechanism, pre-pave it into tasks and queue them."""
     received = time.time()
-    options = body.options
+    options = bounded(body.options, store.settings)
     try:
         context = build_context(body.mechanism, options.sigma, options.classify)
     except MechanismError as err:
         raise mechanism_invalid(err) from None
     tasks, processed, found = initial_tasks(context, store.settings, options.max_boxes)
-    job_id = secrets.token_urlsafe(16)
+    job_id = new_job_id()
     fields = {
         "name": context.model.mechanism.name,
         "mechanism": json.dumps(body.mechanism),
@@ -80,11 +85,9 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
         "classify": int(options.classify),
         "boxes_processed": processed,
         "boxes_found": found,
+        "max_boxes": options.max_boxes,
+        "deadline": received + options.max_seconds,
     }
-    if options.max_boxes is not None:
-        fields["max_boxes"] = options.max_boxes
-    if options.max_seconds is not None:
-        fields["deadline"] = received + options.max_seconds
     if options.refine_floor is not None:
         fields["refine_floor"] = options.refine_floor
     status = store.create(job_id, fields, tasks)
@@ -102,24 +105,27 @@ def newest_jobs(store: JobStore, limit: int) -> list[JobInfo]:
     return jobs
 
 
-@router.get("/jobs", response_model=JobList)
+@router.get("/jobs", response_model=JobList, responses=answers(401, 503))
 def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
     """The newest jobs first."""
     return JobList(jobs=newest_jobs(store, limit))
 
 
-@router.get("/jobs/{job_id}", response_model=JobInfo)
+@router.get("/jobs/{job_id}", response_model=JobInfo, responses=answers(401, 404, 503))
 def get_job(job_id: str, store: Store) -> JobInfo:
     """Status and progress; the summary once the job is done (or truncated)."""
     return job_info(store, job_id, stored_job(store, job_id))
 
 
-@router.delete("/jobs/{job_id}", response_model=JobInfo)
-def cancel(job_id: str, store: Store) -> JobInfo:
-    """Cancel a queued or running job; its remaining tasks end without work. 409 if it ended."""
+@router.delete("/jobs/{job_id}", response_model=JobInfo, responses={
+    204: {"description": "The job had ended: its data is removed."}, **answers(401, 404, 503)})
+def cancel(job_id: str, store: Store) -> JobInfo | Response:
+    """Cancel a queued or running job (its remaining tasks stop at their next box, without
+    storing work); remove an ended job's data (204)."""
     job = stored_job(store, job_id)
     if job["status"] in TERMINAL:
-        raise HTTPException(409, f"job '{job_id}' has already ended: {job['status']}")
+        store.remove(job_id)
+        return Response(status_code=204)
     store.end(job_id, "cancelled", "cancelled by request")
     return job_info(store, job_id, stored_job(store, job_id))
 
@@ -127,7 +133,8 @@ def cancel(job_id: str, store: Store) -> JobInfo:
 @router.get("/jobs/{job_id}/boxes", response_model=BoxPage,
             responses={200: {"content": {"text/csv": {}},
                              "description": "JSON, or with Accept: text/csv the page as CSV "
-                                            "(solver.export columns) and the next page in Link"}})
+                                            "(solver.export columns) and the next page in Link"},
+                       **answers(401, 404, 503)})
 def boxes(
     job_id: str,
     request: Request,
@@ -167,7 +174,8 @@ def _matches(record: dict, kind: str, value: str) -> bool:
     return value in (class_key(c) for c in record.get(RECORD_FIELD[kind], ()))
 
 
-@router.get("/jobs/{job_id}/result", responses={200: {"content": {"application/json": {}}}})
+@router.get("/jobs/{job_id}/result", responses={200: {"content": {"application/json": {}}},
+                                                **answers(401, 404, 409, 503)})
 def result(job_id: str, store: Store) -> StreamingResponse:
     """The whole result in the CLI's result.json format, streamed. 409 until the job ends."""
     job = ended_with_boxes(store, job_id, "result")
@@ -220,7 +228,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         """503 (not 500) when Redis cannot be reached."""
         return JSONResponse({"detail": f"job store unavailable: {err}"}, status_code=503)
 
+    app.add_exception_handler(RequestValidationError, validation_failed)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    add_metrics(app, app.state.store)
+    configure_logging()
+    app.add_middleware(RequestLog)
     return app
 
 

@@ -6,23 +6,24 @@ from service.config import Settings
 from service.store import Task
 from solver.paver import Limits
 from worker.context import JobContext
-from worker.split import split_work
+from worker.split import deal_budget, split_work
 
 
 def initial_tasks(context: JobContext, settings: Settings,
-                  max_boxes: int | None) -> tuple[list[Task], int, int]:
+                  max_boxes: int) -> tuple[list[Task], int, int]:
     """Tasks covering every system's initial box, and the boxes the pre-pave processed and found.
 
-    Solution boxes found by the pre-pave go into tasks that only classify them.
+    Solution boxes found by the pre-pave go into tasks that only classify them; what is left of
+    ``max_boxes`` is dealt to the tasks that pave.
     """
-    budget = settings.prepave_boxes if max_boxes is None else min(settings.prepave_boxes, max_boxes)
     tasks: list[Task] = []
     processed = found = 0
     for source, paver in context.pavers.items():
+        budget = min(settings.prepave_boxes, max_boxes - processed)
         limits = Limits(max_boxes=budget, max_seconds=settings.prepave_seconds)
         result = paver.run(context.sigma, None, limits)
         processed += result.stats.boxes_processed
         found += len(result.solutions)
         tasks += split_work(source, source, result.frontier, result.solutions,
                             settings.initial_tasks, settings.classify_boxes)
-    return tasks, processed, found
+    return deal_budget(tasks, max_boxes - processed), processed, found
