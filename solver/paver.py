@@ -1,4 +1,4 @@
-"""Branch-and-prune over a frontier of boxes (THEORY.md §4): contract, then stop or bisect.
+"""Branch-and-prune over a frontier of boxes (docs/theory.md §7): contract, then stop or bisect.
 
 A box is contracted by interval propagation and, while that still shrinks it significantly, by
 the LP shrink.  An empty box is dropped, a box whose y variables are all narrower than ``sigma``

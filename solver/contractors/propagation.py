@@ -3,8 +3,8 @@
 Every bound it computes is a proven enclosure (``solver.interval``): a row's sum of ``n`` terms
 by its error bound ``gamma(n + 3)`` relative to the row's magnitudes, products, quotients and
 square roots (one correctly rounded operation each) by one ulp outward, so floating-point
-rounding can never cut off a true solution (THEORY.md §4, float safety).  A candidate bound that
-came out NaN narrows nothing.
+rounding can never cut off a true solution (docs/theory.md §7, README "What is proven").  A
+candidate bound that came out NaN narrows nothing.
 """
 
 from __future__ import annotations
