@@ -22,7 +22,6 @@ import numpy as np
 
 from solver.certificates import box_margins, certified_empty
 from solver.classes import CLASSES, Class, classes_for
-from solver.contractors import KernelContractor
 from solver.model import CONFIG, build_system
 from solver.paver import Limits, Paver
 from solver.system import ExpandedSystem
@@ -121,8 +120,7 @@ class Classifier:
     def paver(self, test: str) -> Paver:
         """The paver of a test's system (built once, reused across boxes)."""
         if test not in self._pavers:
-            system = self.system(test)
-            self._pavers[test] = Paver(system, kernel=KernelContractor(self.model, system))
+            self._pavers[test] = Paver(self.system(test))
         return self._pavers[test]
 
     def region(self, q_lo: np.ndarray, q_hi: np.ndarray, margins: dict | None = None) -> Region:

@@ -8,7 +8,6 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import replace
 
 import httpx
 import numpy as np
@@ -145,7 +144,7 @@ def secured_service(service_settings, fleet_factory) -> Iterator[str]:
     """URL of an API with a token ("tok") and one worker."""
     from service.app import create_app
 
-    settings = replace(service_settings, api_token="tok")
+    settings = service_settings.model_copy(update={"api_token": "tok"})
     fleet_factory(settings).start(1)
     with served(create_app(settings)) as url:
         yield url

@@ -10,6 +10,7 @@ from service_support import all_boxes, box_set, comparable, mechanism, submit, w
 from solver import pipeline
 from solver.export import csv_lines
 from solver.model import compile_mechanism, load_mechanism
+from solver.paver import Limits
 
 
 def model_of(name: str):
@@ -22,7 +23,9 @@ def test_classified_job_equals_pipeline(client, fleet):
     job_id = submit(client, mechanism("fourbar"), sigma=0.05)
     info = wait_until(client, job_id)
     assert info["status"] == "done", info
-    document = pipeline.classify(model_of("fourbar"), sigma=0.05, processes=1)
+    options = info["options"]  # the server's default limits, which the CLI run gets too
+    limits = Limits(max_boxes=options["max_boxes"], max_seconds=options["max_seconds"])
+    document = pipeline.classify(model_of("fourbar"), sigma=0.05, processes=1, limits=limits)
     result = client.get(f"/v1/jobs/{job_id}/result")
     assert result.status_code == 200
     served = result.json()

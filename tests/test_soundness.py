@@ -380,8 +380,9 @@ def test_kernel_systems_keep_their_exact_singular_points() -> None:
 
 def test_non_finite_bounds_and_coefficients_are_refused_where_they_enter() -> None:
     """ExpandedSystem names the variable with a NaN or infinite bound or coefficient, and a
-    mechanism whose ranges overflow the expanded bounds gets a MechanismError on its
-    variables (the CLI's ``singmap: error: variables: ...``), not a traceback."""
+    mechanism with ranges wide enough to overflow the expanded bounds gets a MechanismError
+    naming its range (the CLI's ``singmap: error: variables[0].range: ...``), not a
+    traceback."""
     base = quadratic(1.0, 0.0, 0.0, 2.0)
     fields = {"names": base.names, "n_y": 1, "lo": base.lo, "hi": base.hi, "A": base.A,
               "b": base.b, "squares": base.squares, "products": base.products, "n_q": 1}
@@ -396,7 +397,7 @@ def test_non_finite_bounds_and_coefficients_are_refused_where_they_enter() -> No
             "equations": ["x**2 = 1"]}
     with pytest.raises(MechanismError) as err:
         build_system(compile_mechanism(load_mechanism(wide)), CONFIG)
-    assert err.value.field == "variables" and "x^2" in err.value.message
+    assert err.value.field == "variables[0].range"
 
 
 def test_a_quotient_that_comes_out_nan_narrows_nothing() -> None:

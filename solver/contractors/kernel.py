@@ -43,7 +43,20 @@ class KernelContractor:
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray):
         """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of the boxes
-        proven empty."""
+        proven empty.
+
+        One box at a time: the matrix products of the enclosures and the SVDs round a batch
+        differently from a single box (BLAS picks its summation order by the batch's shape),
+        and a box's result must not depend on its batch mates (a service job's boxes equal the
+        CLI's).
+        """
+        parts = [self._contract(lo[k : k + 1], hi[k : k + 1]) for k in range(len(lo))]
+        if not parts:
+            return lo.copy(), hi.copy(), np.zeros(0, dtype=bool)
+        return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
+
+    def _contract(self, lo: np.ndarray, hi: np.ndarray):
+        """The contraction of a batch (here: of one box)."""
         lo, hi = lo.copy(), hi.copy()
         empty = np.zeros(len(lo), dtype=bool)
         if not self.kernels or not len(lo):

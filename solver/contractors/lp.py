@@ -199,8 +199,10 @@ class LPShrink:
         positive = y > 0
         y = np.where(np.where(positive, self.lo_finite, self.hi_finite), y, 0.0)
         y_beta = y * np.where(positive, self.row_lo_0, self.row_hi_0)
-        d = c - y @ self.R
-        d_error = self.d_gamma * (np.abs(c) + np.abs(y) @ self.abs_R) + self.d_tiny
+        # elementwise sums, not BLAS: their order, hence their rounding, is fixed by the shapes
+        d = c - (self.R * y[:, None]).sum(axis=0)
+        d_error = self.d_gamma * (np.abs(c) + (self.abs_R * np.abs(y)[:, None]).sum(axis=0))
+        d_error += self.d_tiny
         column = np.minimum(d * lo, d * hi)
         return sum_lower(np.concatenate([y_beta, column, -d_error * np.maximum(-lo, hi)]))
 
