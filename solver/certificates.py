@@ -19,27 +19,24 @@ SIDES = ("left", "right")
 RELATIVE_MARGIN = 1e-9
 
 
-def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> np.ndarray:
-    """A lower bound, over the box, of the singular value whose vanishing opens the kernel
-    (of one matrix, or of a batch ``M0[k]`` with enclosures ``[lo[k], hi[k]]``).
+def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> float:
+    """A lower bound, over the box, of the singular value whose vanishing opens the kernel.
 
     Positive means the ``side`` kernel of every matrix in ``[lo, hi]`` is trivial.  The bound
     is lowered by ``RELATIVE_MARGIN * ||M0||`` (and ``||D||_2`` raised by that fraction) to cover
     the rounding of the SVDs.
     """
-    d = M0.shape[-1] if side == "right" else M0.shape[-2]
-    batch = M0.shape[:-2]
+    d = M0.shape[1] if side == "right" else M0.shape[0]
     if d == 0:
-        return np.full(batch, np.inf)[()]
-    if d > min(M0.shape[-2:]):
-        return np.full(batch, -np.inf)[()]
+        return np.inf
+    if d > min(M0.shape):
+        return -np.inf
     D = np.maximum(hi - M0, M0 - lo)
-    finite = np.all(np.isfinite(D), axis=(-2, -1))
-    D = np.where(finite[..., None, None], D, 0.0)
+    if not np.all(np.isfinite(D)):
+        return -np.inf
     sv = np.linalg.svd(M0, compute_uv=False)
-    perturbation = np.linalg.norm(D, 2, axis=(-2, -1)) * (1.0 + RELATIVE_MARGIN)
-    margin = sv[..., d - 1] - perturbation - RELATIVE_MARGIN * np.maximum(1.0, sv[..., 0])
-    return np.where(finite, margin, -np.inf)[()]
+    perturbation = np.linalg.norm(D, 2) * (1.0 + RELATIVE_MARGIN)
+    return float(sv[d - 1] - perturbation - RELATIVE_MARGIN * max(1.0, sv[0]))
 
 
 def box_margins(model, q_lo: np.ndarray, q_hi: np.ndarray) -> dict[tuple[str, str], float]:
@@ -48,12 +45,12 @@ def box_margins(model, q_lo: np.ndarray, q_hi: np.ndarray) -> dict[tuple[str, st
     L0 = model.L_at(q0)
     L_lo, L_hi = model.L_interval(q_lo, q_hi)
     return {
-        (name, side): float(weyl_margin(
+        (name, side): weyl_margin(
             model.submatrix(name, L0),
             model.submatrix(name, L_lo),
             model.submatrix(name, L_hi),
             side,
-        ))
+        )
         for name in MATRICES
         for side in SIDES
     }

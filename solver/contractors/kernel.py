@@ -96,6 +96,8 @@ def _tube(A0: np.ndarray, D: np.ndarray, d: np.ndarray | None):
     A0 = np.where(finite[..., None, None], A0, 0.0)
     D = np.where(finite[..., None, None], D, 0.0)
     _, s, Vh = np.linalg.svd(A0, full_matrices=True)
+    # the SVD margin and perturbation bound of solver.certificates.weyl_margin, so that
+    # ``last - delta > 0`` is exactly its certificate (computed here from the same SVD)
     margin = RELATIVE_MARGIN * np.maximum(1.0, s[..., 0])
     delta = np.linalg.norm(D, 2, axis=(-2, -1)) * (1.0 + RELATIVE_MARGIN) + margin
     last = s[..., k - 1] if m >= k else np.zeros(batch)
