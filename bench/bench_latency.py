@@ -1,0 +1,118 @@
+"""POST latency of a burst of concurrent submissions, and status GET latency during it.
+
+    python bench/bench_latency.py [examples/planar_2dof.json] [--jobs 50] [--repeat 3]
+
+Starts a private stack (bench/stack.py: redis-server, ``serve``, and ``worker --processes K``,
+default K = 0: workers run on other runners, so they take no CPU from the API here), submits
+``--jobs`` copies of the mechanism at once (one connection each) while one client polls
+``GET /v1/jobs/{id}`` of a job submitted before the burst, back to back, until the last POST
+has answered. Every job is then cancelled and removed (DELETE twice). Goals (issue 15): POST
+p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per burst and the medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+from stack import ROOT, SINGMAP, Stack, commit, submit
+
+TIMEOUT = 900.0  # a POST that pre-paves in the request may take long under a burst
+
+
+def percentile(values: list[float], q: float) -> float:
+    """The nearest-rank ``q`` percentile (0 < q <= 100)."""
+    ordered = sorted(values)
+    return ordered[max(0, math.ceil(q / 100 * len(ordered)) - 1)]
+
+
+async def post(client: httpx.AsyncClient, body: dict) -> tuple[float, int, str | None]:
+    """One timed POST: seconds, status, the job id when accepted."""
+    started = time.perf_counter()
+    answer = await client.post("/v1/jobs", json=body)
+    seconds = time.perf_counter() - started
+    return seconds, answer.status_code, answer.json().get("id") if answer.is_success else None
+
+
+async def poll(client: httpx.AsyncClient, job_id: str, done: asyncio.Event) -> list[float]:
+    """Timed status GETs of one job, back to back, until ``done`` is set."""
+    seconds = []
+    while not done.is_set():
+        started = time.perf_counter()
+        answer = await client.get(f"/v1/jobs/{job_id}")
+        seconds.append(time.perf_counter() - started)
+        answer.raise_for_status()
+        await asyncio.sleep(0.01)
+    return seconds
+
+
+async def burst(url: str, body: dict, jobs: int, probe_id: str) -> tuple[list, list[float]]:
+    """Send ``jobs`` POSTs at once while polling ``probe_id``; the POSTs' (seconds, status, id)
+    and the GETs' seconds."""
+    limits = httpx.Limits(max_connections=jobs, max_keepalive_connections=jobs)
+    async with (httpx.AsyncClient(base_url=url, timeout=TIMEOUT, limits=limits) as posts,
+                httpx.AsyncClient(base_url=url, timeout=TIMEOUT) as gets):
+        done = asyncio.Event()
+        poller = asyncio.create_task(poll(gets, probe_id, done))
+        answers = await asyncio.gather(*(post(posts, body) for _ in range(jobs)))
+        done.set()
+        return answers, await poller
+
+
+def remove(client: httpx.Client, job_ids: list[str]) -> None:
+    """Cancel each job, then remove its data (an ended job's DELETE)."""
+    for job_id in job_ids:
+        for _ in range(2):
+            client.delete(f"/v1/jobs/{job_id}")
+
+
+def main() -> None:
+    """Run the bursts and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("mechanism", type=Path, nargs="?",
+                        default=ROOT / "examples" / "planar_2dof.json")
+    parser.add_argument("--sigma", type=float, default=0.3)
+    parser.add_argument("--jobs", type=int, default=50)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=0)
+    args = parser.parse_args()
+    mechanism = json.loads(args.mechanism.read_text())
+    body = {"mechanism": mechanism, "options": {"sigma": args.sigma}}
+    print(f"{args.mechanism.name}, sigma {args.sigma}, {args.jobs} concurrent POSTs, commit "
+          f"{commit()}, {os.cpu_count()} cores, {args.workers} worker processes, "
+          f"`{' '.join(SINGMAP)}`\n")
+    print("| burst | POST p50 ms | POST p99 ms | POST max ms | not 202 | burst s | "
+          "GETs | GET p50 ms | GET p99 ms |")
+    print("|---|---|---|---|---|---|---|---|---|", flush=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp, Stack(Path(tmp), args.workers) as stack, \
+            stack.client(timeout=TIMEOUT) as client:
+        for run in range(1, args.repeat + 1):
+            probe = submit(client, mechanism, sigma=args.sigma)
+            started = time.perf_counter()
+            answers, gets = asyncio.run(burst(stack.url, body, args.jobs, probe))
+            elapsed = time.perf_counter() - started
+            remove(client, [probe, *(job_id for *_, job_id in answers if job_id)])
+            posts = [seconds for seconds, *_ in answers]
+            refused = sum(status != 202 for _, status, _ in answers)
+            row = [1000 * percentile(posts, 50), 1000 * percentile(posts, 99),
+                   1000 * max(posts), 1000 * percentile(gets, 50), 1000 * percentile(gets, 99)]
+            rows.append(row)
+            print(f"| {run} | {row[0]:.0f} | {row[1]:.0f} | {row[2]:.0f} | {refused} | "
+                  f"{elapsed:.1f} | {len(gets)} | {row[3]:.1f} | {row[4]:.1f} |", flush=True)
+    p50, p99, top, get50, get99 = (statistics.median(column) for column in zip(*rows,
+                                                                                strict=True))
+    print(f"| median of {len(rows)} | {p50:.0f} | {p99:.0f} | {top:.0f} | | | | {get50:.1f} | "
+          f"{get99:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
