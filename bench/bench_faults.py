@@ -11,9 +11,11 @@ deploys: ``worker`` restarts a process that died. Each job must end ``done`` wit
 the CLI's ``classify`` (box for box, as a multiset, and the same summary) or ``failed`` with an
 error, within a deadline per job (3x a clean run + 120 s): past it the job counts as stuck.
 Trial ``i`` kills one of the pool's processes, chosen at random, ``delay`` seconds after the
-POST's answer: uniform in [0, 1] s for even ``i`` (the dequeue-to-claim window), in [0, clean
-run's time] for odd ``i``. Redis runs with ``appendonly yes`` and ``--appendfsync`` (default
-``everysec``, the compose file's). Prints Markdown: one row per trial, then the summary.
+POST's answer: uniform in [0, min(1 s, T)] for even ``i`` (the dequeue-to-claim window), in
+[0, T] for odd ``i``, T the time from the POST's answer to the end of a clean run (the second
+of two on the same stack, warm as a running fleet is). Redis runs with ``appendonly yes`` and
+``--appendfsync`` (default ``everysec``, the compose file's). Prints Markdown: one row per
+trial, then the summary.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from stack import (
     SINGMAP,
     Stack,
     commit,
+    exit_on_sigterm,
     kill_group,
     reference,
     result_of,
@@ -101,17 +104,19 @@ def recoveries(log: Path, offset: int) -> str:
     return ", ".join(found) or "none"
 
 
-def clean_run(stack: Stack, case: Case, expected: dict) -> Outcome:
-    """One job with no fault: it must be identical; its time sets the trials' window."""
+def clean_run(stack: Stack, case: Case, expected: dict) -> tuple[Outcome, float]:
+    """One job with no fault, which must be identical; its outcome and the seconds from the
+    POST's answer to the job's end (the window the trials' kills fall in)."""
     mechanism = json.loads(case.path.read_text())
     with stack.client() as client:
         started = time.monotonic()
         job_id = submit(client, mechanism, sigma=case.sigma)
+        answered = time.monotonic()
     outcome = judge(stack, job_id, expected, 3600.0, started)
     if outcome.verdict != "identical":
         raise SystemExit(f"bench_faults: the clean run of {case.label} is {outcome.verdict}: "
                          f"{outcome.detail}")
-    return outcome
+    return outcome, outcome.seconds - (answered - started)
 
 
 def kill_worker(stack: Stack, case: Case, expected: dict, delay: float, deadline: float,
@@ -125,8 +130,8 @@ def kill_worker(stack: Stack, case: Case, expected: dict, delay: float, deadline
         started = time.monotonic()
         job_id = submit(client, mechanism, sigma=case.sigma)
         time.sleep(delay)
-        os.kill(rng.choice(stack.worker_pids()), signal.SIGKILL)
         at_kill = client.get(f"/v1/jobs/{job_id}").json()["status"]
+        os.kill(rng.choice(stack.worker_pids()), signal.SIGKILL)
     outcome = judge(stack, job_id, expected, deadline, started)
     outcome.recovered = f"{at_kill} at the kill; {recoveries(log, offset)}"
     stack.wait_workers()
@@ -138,13 +143,13 @@ def kill_trials(case: Case, workers: int, aof: str, rng: random.Random) -> list[
     expected = reference(case.path, case.sigma)
     rows = []
     with tempfile.TemporaryDirectory() as tmp, Stack(Path(tmp), workers, aof) as stack:
-        clean = clean_run(stack, case, expected)
+        clean_run(stack, case, expected)  # a cold one: imports, compiles, caches
+        clean, window = clean_run(stack, case, expected)
         deadline = 3 * clean.seconds + 120.0
         rows.append(row(case.label, 0, "none (clean run)", clean))
         print(rows[-1], flush=True)
         for trial in range(1, case.trials + 1):
-            window = 1.0 if trial % 2 == 0 else max(1.0, clean.seconds)
-            delay = rng.uniform(0.0, window)
+            delay = rng.uniform(0.0, min(1.0, window) if trial % 2 == 0 else window)
             outcome = kill_worker(stack, case, expected, delay, deadline, rng)
             rows.append(row(case.label, trial, f"worker SIGKILL at {delay:.2f} s", outcome))
             print(rows[-1], flush=True)
@@ -221,6 +226,7 @@ def main() -> None:
     args = parser.parse_args()
     kills = args.kill or [Case(ROOT / "examples" / "fourbar.json", 0.1, 20),
                           Case(ROOT / "examples" / "planar_2dof.json", 0.3, 20)]
+    exit_on_sigterm()
     rng = random.Random(args.seed)
     print(f"commit {commit()}, {os.cpu_count()} cores, {args.workers} worker processes, "
           f"`{' '.join(SINGMAP)}`, Redis appendonly yes, appendfsync {args.appendfsync}, "

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 import httpx
-from stack import ROOT, SINGMAP, Stack, commit, submit
+from stack import ROOT, SINGMAP, Stack, commit, exit_on_sigterm, submit
 
 TIMEOUT = 900.0  # a POST that pre-paves in the request may take long under a burst
 
@@ -84,6 +84,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--workers", type=int, default=0)
     args = parser.parse_args()
+    exit_on_sigterm()
     mechanism = json.loads(args.mechanism.read_text())
     body = {"mechanism": mechanism, "options": {"sigma": args.sigma}}
     print(f"{args.mechanism.name}, sigma {args.sigma}, {args.jobs} concurrent POSTs, commit "

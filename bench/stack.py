@@ -175,6 +175,19 @@ def running(workdir: Path, workers: int = 2, aof: str | None = None,
         stack.stop()
 
 
+def redis_command_seconds(stack: Stack) -> float:
+    """Seconds Redis has spent running commands since it started (INFO commandstats)."""
+    from redis import Redis
+
+    stats = Redis(port=stack.redis_port).info("commandstats")
+    return sum(entry["usec"] for entry in stats.values()) / 1e6
+
+
+def exit_on_sigterm() -> None:
+    """Make SIGTERM exit through ``finally`` blocks, so a stopped benchmark kills its stack."""
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+
+
 def reference(mechanism: Path, sigma: float, processes: int = 2) -> dict:
     """The CLI's ``classify`` result.json of a mechanism at ``sigma``, cached under
     bench/.references by the file's content, sigma and the CLI command."""
