@@ -12,10 +12,10 @@ the CLI's ``classify`` (box for box, as a multiset, and the same summary) or ``f
 error, within a deadline per job (3x a clean run + 120 s): past it the job counts as stuck.
 Trial ``i`` kills one of the pool's processes, chosen at random, ``delay`` seconds after the
 POST's answer: uniform in [0, min(1 s, T)] for even ``i`` (the dequeue-to-claim window), in
-[0, T] for odd ``i``, T the time from the POST's answer to the end of a clean run (the second
-of two on the same stack, warm as a running fleet is). Redis runs with ``appendonly yes`` and
-``--appendfsync`` (default ``everysec``, the compose file's). Prints Markdown: one row per
-trial, then the summary.
+[0, T] for odd ``i``, T the time from the POST's answer to the end of a clean run (on the same
+stack, after a small warm-up job, as a running fleet is warm). Redis runs with ``appendonly
+yes`` and ``--appendfsync`` (default ``everysec``, the compose file's). Prints Markdown: one
+row per trial, then the summary.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import random
 import signal
 import tempfile
 import time
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +45,7 @@ from stack import (
     wait_job,
 )
 
+WARM_UP = ROOT / "examples" / "fourbar.json"
 OUTAGE_SECONDS = 5.0  # how long Redis or the API stays down
 RECOVERY_LINES = {"lease": "re-queued abandoned tasks",
                   "rescue": "re-queued RQ jobs whose worker died before claiming"}
@@ -119,6 +121,14 @@ def clean_run(stack: Stack, case: Case, expected: dict) -> tuple[Outcome, float]
     return outcome, outcome.seconds - (answered - started)
 
 
+def warm_up(stack: Stack) -> None:
+    """A small four-bar job first, so the workers and the API have imported and connected (as
+    in a running fleet) before anything is timed."""
+    with stack.client() as client:
+        job_id = submit(client, json.loads(WARM_UP.read_text()), sigma=0.5)
+        wait_job(client, job_id, 120.0)
+
+
 def kill_worker(stack: Stack, case: Case, expected: dict, delay: float, deadline: float,
                 rng: random.Random) -> Outcome:
     """One trial: submit, SIGKILL a random worker process ``delay`` s after the POST's answer,
@@ -143,7 +153,7 @@ def kill_trials(case: Case, workers: int, aof: str, rng: random.Random) -> list[
     expected = reference(case.path, case.sigma)
     rows = []
     with tempfile.TemporaryDirectory() as tmp, Stack(Path(tmp), workers, aof) as stack:
-        clean_run(stack, case, expected)  # a cold one: imports, compiles, caches
+        warm_up(stack)
         clean, window = clean_run(stack, case, expected)
         deadline = 3 * clean.seconds + 120.0
         rows.append(row(case.label, 0, "none (clean run)", clean))
@@ -188,22 +198,25 @@ def row(label: str, trial: int, fault: str, outcome: Outcome) -> str:
 
 
 def summary(rows: list[str]) -> list[str]:
-    """Per case and fault kind: finished-and-identical, stuck, failed, other, out of N."""
-    counts: dict[tuple[str, str], dict[str, int]] = {}
+    """Per case and fault kind: finished-and-identical, stuck, failed, other, out of N, and
+    how many kills the workers had to recover from (lease expiry, pre-claim rescue)."""
+    counts: dict[tuple[str, str], Counter] = {}
     for line in rows:
-        label, _, fault, verdict = (cell.strip() for cell in line.strip("|").split("|")[:4])
+        label, _, fault, verdict, _, recovered = (cell.strip() for cell in
+                                                  line.strip("|").split("|")[:6])
         if fault.startswith("none"):
             continue
-        kind = fault.split(" at ")[0]
-        tally = counts.setdefault((label, kind), {})
-        tally[verdict] = tally.get(verdict, 0) + 1
-    lines = ["| case | fault | identical / N | stuck | failed | different or other |",
-             "|---|---|---|---|---|---|"]
+        tally = counts.setdefault((label, fault.split(" at ")[0]), Counter())
+        tally[verdict] += 1
+        tally["lease"] += "lease x" in recovered
+        tally["rescue"] += "rescue x" in recovered
+    lines = ["| case | fault | identical / N | stuck | failed | different or other | "
+             "recovered by lease / rescue |", "|---|---|---|---|---|---|---|"]
     for (label, kind), tally in counts.items():
-        n = sum(tally.values())
-        rest = tally.get("different", 0) + tally.get("other", 0)
-        lines.append(f"| {label} | {kind} | {tally.get('identical', 0)}/{n} | "
-                     f"{tally.get('stuck', 0)} | {tally.get('failed', 0)} | {rest} |")
+        n = sum(tally[v] for v in ("identical", "different", "failed", "stuck", "other"))
+        lines.append(f"| {label} | {kind} | {tally['identical']}/{n} | {tally['stuck']} | "
+                     f"{tally['failed']} | {tally['different'] + tally['other']} | "
+                     f"{tally['lease']} / {tally['rescue']} |")
     return lines
 
 

@@ -26,6 +26,7 @@ SINGMAP = shlex.split(os.environ.get("SINGMAP_CMD", "")) or [sys.executable, "-m
 ROOT = Path(__file__).resolve().parent.parent
 ENDED = ("done", "failed", "cancelled", "truncated")
 START_SECONDS = 60.0
+RESTART_SECONDS = 180.0  # a pool's restart pause grows to 30 s for a process that keeps dying
 REFERENCES = ROOT / "bench" / ".references"  # cached CLI results (a .gitignore inside)
 
 
@@ -143,7 +144,8 @@ class Stack:
 
     def wait_workers(self) -> None:
         """Wait until the pool runs its K worker processes again."""
-        wait_for(lambda: len(self.worker_pids()) == self.workers, "worker processes")
+        wait_for(lambda: len(self.worker_pids()) == self.workers, "worker processes",
+                 RESTART_SECONDS)
 
     def client(self, token: str | None = None, timeout: float = 60.0) -> httpx.Client:
         """An HTTP client of the API."""
