@@ -56,6 +56,7 @@ class Model:
     overhead: float = 0.0
     redis_seconds: float = 0.0
     prepave: float = 0.0
+    warmup: float = 0.0  # a runner's first task of the job also builds its context (compile)
 
 
 @dataclass
@@ -89,32 +90,37 @@ def roots(tasks: dict[str, Task]) -> list[str]:
 
 
 def simulate(tasks: dict[str, Task], runners: int, model: Model) -> Run:
-    """Replay the tree on ``runners`` runners: list scheduling from one FIFO queue; a task's
-    commit then waits for Redis (one commit at a time, in the order they arrive)."""
+    """Replay the tree on ``runners`` runners: list scheduling from one FIFO queue, the runner
+    idle longest taking the next task (as RQ's blocking pop serves the longest waiter); a
+    runner's first task costs ``warmup`` more; a task's commit then waits for Redis (one
+    commit at a time, in the order they arrive)."""
     queue = deque(roots(tasks))
-    idle, now, redis_free, redis_busy = runners, model.prepave, 0.0, 0.0
-    events: list[tuple[float, int, bool, str]] = []  # (time, order, committed?, task)
+    idle = deque(range(runners))
+    warm: set[int] = set()
+    now, redis_free, redis_busy = model.prepave, 0.0, 0.0
+    events: list[tuple[float, int, bool, str, int]] = []  # time, order, committed?, task, runner
     start: dict[str, float] = {}
     end: dict[str, float] = {}
     order = 0
     while queue or events:
         while idle and queue:
-            task = tasks[queue.popleft()]
+            task, runner = tasks[queue.popleft()], idle.popleft()
             start[task.id] = now
+            cost = task.seconds + model.overhead + (0.0 if runner in warm else model.warmup)
+            warm.add(runner)
             order += 1
-            heapq.heappush(events, (now + task.seconds + model.overhead, order, False, task.id))
-            idle -= 1
+            heapq.heappush(events, (now + cost, order, False, task.id, runner))
         if not events:
             break
-        now, _, committed, task_id = heapq.heappop(events)
+        now, _, committed, task_id, runner = heapq.heappop(events)
         if not committed:
             redis_free = max(now, redis_free) + model.redis_seconds
             redis_busy += model.redis_seconds
             order += 1
-            heapq.heappush(events, (redis_free, order, True, task_id))
+            heapq.heappush(events, (redis_free, order, True, task_id, runner))
             continue
         end[task_id] = now
-        idle += 1
+        idle.append(runner)
         queue.extend(tasks[task_id].children)
     if len(end) != len(tasks):
         raise ValueError("the trace's tasks do not form a tree from its roots")
@@ -139,7 +145,7 @@ def critical_path(tasks: dict[str, Task], model: Model) -> tuple[float, list[str
         tail = max((best[c] for c in task.children), key=lambda b: b[0], default=(0.0, []))
         best[task_id] = (per_task(task, model) + tail[0], [task_id, *tail[1]])
     longest = max((best[r] for r in roots(tasks)), key=lambda b: b[0], default=(0.0, []))
-    return model.prepave + longest[0], longest[1]
+    return model.prepave + model.warmup + longest[0], longest[1]
 
 
 def topological(tasks: dict[str, Task]) -> list[str]:
@@ -170,6 +176,16 @@ def measured_overhead(tasks: dict[str, Task]) -> float | None:
     return gaps[mid] if len(gaps) % 2 else (gaps[mid - 1] + gaps[mid]) / 2
 
 
+def first_gap(tasks: dict[str, Task], measured: dict, overhead: float) -> float:
+    """A recorded trace's warm-up: from the POST's answer (``posted_at``) to the first task's
+    start, less one overhead (the worker's compile of the job, when ``seconds`` leaves it
+    out); 0 without a record."""
+    if "posted_at" not in measured or not tasks:
+        return 0.0
+    first = min(t.started for t in tasks.values())
+    return max(0.0, first - measured["posted_at"] - overhead)
+
+
 def classification_tail(tasks: dict[str, Task], run: Run) -> float:
     """Seconds from the end of the last task that paves (kinds other than ``classify``) to the
     job's end: the time only classification runs."""
@@ -180,7 +196,7 @@ def classification_tail(tasks: dict[str, Task], run: Run) -> float:
 def limit(tasks: dict[str, Task], runners: int, model: Model, run: Run) -> str:
     """What bounds the run at this K: the largest of the lower bounds (work / K, critical
     path, Redis's serial time), and how far above it the simulated wall time is."""
-    bounds = {"work / K": model.prepave + total_work(tasks, model) / runners,
+    bounds = {"work / K": model.prepave + model.warmup + total_work(tasks, model) / runners,
               "critical path": critical_path(tasks, model)[0],
               "Redis": model.prepave + run.redis_busy}
     name, bound = max(bounds.items(), key=lambda item: item[1])
@@ -218,7 +234,7 @@ def describe(tasks: dict[str, Task], model: Model) -> list[str]:
     return [f"tasks: {len(tasks)} ({by_kind}); work {total_work(tasks, model):.1f} runner s "
             f"with overheads {model.overhead * 1000:.1f} ms + Redis "
             f"{model.redis_seconds * 1000:.2f} ms per task; pre-pave in the API "
-            f"{model.prepave:.2f} s",
+            f"{model.prepave:.2f} s; warm-up {model.warmup:.2f} s per runner",
             f"critical path: {length:.1f} s over {len(chain)} tasks (pre-pave in the API "
             f"{model.prepave:.1f} s, {parts}, overheads "
             f"{len(chain) * (model.overhead + model.redis_seconds):.1f} s)"]
@@ -238,7 +254,8 @@ def run_simulate(args: argparse.Namespace) -> None:
     if redis_seconds is None:
         redis_seconds = measured.get("redis_seconds_per_task", 0.0)
     prepave = args.prepave if args.prepave is not None else measured.get("prepave_seconds", 0.0)
-    model = Model(overhead, redis_seconds, prepave)
+    warmup = args.warmup if args.warmup is not None else first_gap(tasks, measured, overhead)
+    model = Model(overhead, redis_seconds, prepave, warmup)
     print(f"trace {args.trace} (job {document.get('job')})\n")
     print("\n".join(describe(tasks, model)) + "\n")
     print("\n".join(table(tasks, args.runners, model)))
@@ -282,7 +299,7 @@ def run_record(args: argparse.Namespace) -> None:
         idle_redis = redis_command_seconds(stack)
         started = time.perf_counter()
         job_id = submit(client, mechanism, sigma=args.sigma)
-        posted = time.perf_counter() - started
+        posted, posted_at = time.perf_counter() - started, time.time()
         info = wait_job(client, job_id, 7200.0)
         wall = time.perf_counter() - started
         if info["status"] != "done":
@@ -290,6 +307,7 @@ def run_record(args: argparse.Namespace) -> None:
         trace = fetch(stack.url, job_id)
         redis = redis_command_seconds(stack) - idle_redis
     trace["measured"] = {"wall_seconds": wall, "workers": args.workers, "prepave_seconds": posted,
+                         "posted_at": posted_at,
                          "redis_seconds_per_task": redis / max(1, len(trace["tasks"])),
                          "mechanism": args.mechanism.name, "sigma": args.sigma}
     args.output.write_text(json.dumps(trace, indent=1))
@@ -310,6 +328,8 @@ def main() -> None:
                      "the recorded one, else 0)")
     sim.add_argument("--prepave", type=float, help="seconds of the API's pre-pave before the "
                      "first task (default: the recorded POST's, else 0)")
+    sim.add_argument("--warmup", type=float, help="extra seconds of a runner's first task "
+                     "(default: a recorded trace's wait from the POST to its first task)")
     get = modes.add_parser("fetch", help="write a job's trace from a running API to a file")
     get.add_argument("url")
     get.add_argument("job")

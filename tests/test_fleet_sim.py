@@ -91,6 +91,14 @@ def test_redis_serves_one_commit_at_a_time_in_arrival_order():
     assert run.end["B"] == pytest.approx(3.0) and run.makespan == pytest.approx(12.0)
 
 
+def test_each_runner_warms_up_once():
+    # 4 runners: the root 0-1.5 (warm-up 0.5); three cold runners take c0-c2 at 1.5 (to 4.0),
+    # the root's runner c3 (1.5-3.5) then c4 (3.5-5.5); c5-c7 4.0-6.0
+    fan = tree(("root", None, 1.0), *((f"c{i}", "root", 2.0) for i in range(8)))
+    assert wall(fan, 4, warmup=0.5) == pytest.approx(6.0)
+    assert wall(fan, 1, warmup=0.5) == pytest.approx(17.5)
+
+
 def test_the_queue_is_first_in_first_out():
     # the root lists long then short; with one runner the long one's child waits for the short
     fifo = tree(("root", None, 1.0), ("long", "root", 5.0), ("short", "root", 1.0),
