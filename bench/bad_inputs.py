@@ -162,9 +162,8 @@ def malformed() -> Iterator[Request]:
              "huge number": b'{"mechanism": {}, "options": {"sigma": 1' + b"0" * 5000 + b"}}",
              "BOM": b"\xef\xbb\xbf" + good}
     for name, body in texts.items():
-        yield Request(f"malformed: {name}", body=body, headers={"content-type":
-                                                                "application/json"})
-    yield Request("malformed: form-encoded", body=b"mechanism=x&options=y",
+        yield Request(f"malformed: {name}", body=body, expect=(400, 422))
+    yield Request("malformed: form-encoded", body=b"mechanism=x&options=y", expect=(400, 422),
                   headers={"content-type": "application/x-www-form-urlencoded"})
     yield Request("malformed: text/plain JSON", body=good, headers={"content-type": "text/plain"},
                   expect=(202, 415, 422))

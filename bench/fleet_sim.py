@@ -241,8 +241,9 @@ def describe(tasks: dict[str, Task], model: Model) -> list[str]:
 
 
 def run_simulate(args: argparse.Namespace) -> None:
-    """``simulate``: print the tree's description and the prediction table (and, for a
-    recorded trace, the prediction at its own worker count against its measured wall time)."""
+    """``simulate``: print the tree's description and the prediction table, then, for this and
+    every ``--against`` recorded trace, its measured wall time against the model's at its
+    worker count."""
     document = json.loads(args.trace.read_text())
     tasks = load_trace(document)
     measured = document.get("measured", {})
@@ -259,11 +260,14 @@ def run_simulate(args: argparse.Namespace) -> None:
     print(f"trace {args.trace} (job {document.get('job')})\n")
     print("\n".join(describe(tasks, model)) + "\n")
     print("\n".join(table(tasks, args.runners, model)))
-    if measured.get("wall_seconds"):
-        k = measured["workers"]
-        predicted = simulate(tasks, k, model).makespan
-        print(f"\nmeasured with {k} worker(s): {measured['wall_seconds']:.1f} s; model "
-              f"{predicted:.1f} s ({100 * predicted / measured['wall_seconds'] - 100:+.1f} %)")
+    print()
+    for source, record in [(args.trace, measured)] + [
+            (path, json.loads(path.read_text()).get("measured", {})) for path in args.against]:
+        if record.get("wall_seconds"):
+            k, wall = record["workers"], record["wall_seconds"]
+            predicted = simulate(tasks, k, model).makespan
+            print(f"measured with {k} worker(s) ({source.name}): {wall:.1f} s; this tree's "
+                  f"model {predicted:.1f} s ({100 * predicted / wall - 100:+.1f} %)")
 
 
 def fetch(url: str, job_id: str, token: str | None = None) -> dict:
@@ -322,6 +326,9 @@ def main() -> None:
     sim = modes.add_parser("simulate", help="predict wall time and speed-up at K runners")
     sim.add_argument("trace", type=Path)
     sim.add_argument("--runners", type=int, nargs="+", default=RUNNERS)
+    sim.add_argument("--against", type=Path, nargs="*", default=[],
+                     help="recorded traces whose measured wall time (at their worker count) "
+                          "this trace's model should predict")
     sim.add_argument("--overhead", type=float, help="worker seconds per task outside 'seconds' "
                      "(default: measured from a 1-worker trace, else 0)")
     sim.add_argument("--redis-seconds", type=float, help="Redis seconds per task (default: "
