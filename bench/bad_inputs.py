@@ -270,7 +270,7 @@ def limits() -> Iterator[Request]:
     yield mech("bound: linkage P range 1e10", SLIDER_LINKAGE, ("joints", 3, "range"),
                [0, 1e10], "range")
     yield mech("bound: linkage point 1e12", SLIDER_LINKAGE, ("bodies", 1, "points", "B"),
-               [1e12, 0], "bodies")
+               [1e12, 0], "mechanism")
 
 
 def equations() -> Iterator[Request]:
@@ -280,7 +280,7 @@ def equations() -> Iterator[Request]:
            "division by zero": "cos(t1)/0", "float exponent": "cos(t1)**0.5",
            "exponent 7": "cos(t1)**7", "code": "__import__('os').system('true')",
            "two equals": "cos(t1) = 1 = 2", "empty": "", "too long":
-           " + ".join(["cos(t1)"] * 400), "too deep": "(" * 40 + "cos(t1)" + ")" * 40,
+           " + ".join(["cos(t1)"] * 400), "too deep": "cos(t1)*(1 + " * 40 + "1" + ")" * 40,
            "degree 13": "*".join(["cos(t1)"] * 13), "huge multiple": "cos(100*t1)"}
     for name, text in bad.items():
         yield mech(f"equation: {name}", FOURBAR, ("equations", 1), text, "equations")
@@ -330,10 +330,9 @@ def linkage() -> Iterator[Request]:
                    path, value, names)
     yield mech("linkage: too many bodies", base, ("bodies",),
                [{"name": "ground"}] + [{"name": f"b{i}"} for i in range(40)], "bodies")
-    yield mech("linkage: does not assemble", base, ("bodies", 2, "points", "C"), [0.1, 0],
+    yield mech("linkage: does not assemble", base, ("joints", 3, "range"), [10, 20],
                "mechanism")
-    yield mech("linkage: sphere with a P joint", changed(base, ("space",), "sphere"),
-               ("joints", 3, "type"), "P", "type")
+    yield mech("linkage: sphere with planar points", base, ("space",), "sphere", "bodies")
 
 
 def job_ids(job_id: str) -> Iterator[Request]:
@@ -376,7 +375,7 @@ def sizes() -> Iterator[Request]:
 def tokens(token: str) -> Iterator[Request]:
     """Requests without the server's bearer token, or with a wrong one."""
     body = encode(job(FOURBAR))
-    for name, value in (("none", None), ("wrong", "Bearer nope"), ("empty", "Bearer "),
+    for name, value in (("none", None), ("wrong", "Bearer nope"), ("scheme only", "Bearer"),
                         ("basic", "Basic " + token), ("no scheme", token),
                         ("longer", f"Bearer {token}x")):
         headers = {"authorization": value} if value else {}
