@@ -28,6 +28,7 @@ import time
 import highspy
 import numpy as np
 
+from solver.contractors import simplex
 from solver.interval import down, gamma, sum_lower, up
 from solver.system import ExpandedSystem
 
@@ -70,6 +71,7 @@ class LPShrink:
         self.lps = 0
         self.seconds = 0.0
         self.uncertified = 0
+        self.fallbacks = 0
         h = _quiet_highs()
         h.setOptionValue("presolve", "off")
         h.setOptionValue("threads", 1)
@@ -88,6 +90,7 @@ class LPShrink:
         lengths = np.array([len(ix) for ix in index], dtype=np.int32)
         self.n_row = len(index)
         self.start = np.r_[0, np.cumsum(lengths)[:-1]].astype(np.int32)
+        self.end = np.cumsum(lengths).astype(np.int32)
         self.index = np.concatenate(index).astype(np.int32) if index else np.zeros(0, np.int32)
         self.row_of = np.repeat(np.arange(self.n_row), lengths)
         self.col_terms = int(np.bincount(self.index, minlength=s.n_x).max(initial=0)) + 1
@@ -109,6 +112,9 @@ class LPShrink:
         self.cost = np.zeros(s.n_x)
         self.integrality = np.zeros(s.n_x, dtype=np.int32)
         self.cost_col = 0
+        self.x = np.zeros(s.n_x)
+        self.y = np.zeros(self.n_row)
+        self.state = simplex.new_state(s.n_x, self.n_row)
 
     def _relaxation_rows(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Set the tangent/secant and McCormick rows of the box, valid in exact arithmetic."""
@@ -140,10 +146,11 @@ class LPShrink:
             row_hi[r:] = np.stack([inf, inf, up(-(a * d)), up(-(b * c))], axis=1).ravel()
 
     def _pass_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Pass the LP of the box ``[lo, hi]``: bounds and relaxation rows.
+        """Set up the LP of the box ``[lo, hi]``: bounds and relaxation rows.
 
-        The whole model is passed anew so that its solution depends on the box alone, not on
-        the history of earlier boxes (which a chain of coefficient edits would carry along).
+        Everything is set anew from the box, so that its solutions depend on the box alone, not
+        on the history of earlier boxes.  HiGHS gets the model only if the compiled simplex
+        fails on one of the box's LPs.
         """
         self._relaxation_rows(lo, hi)
         self.R[self.row_of, self.index] = self.value
@@ -152,6 +159,14 @@ class LPShrink:
         self.hi_finite = np.isfinite(self.row_hi)
         self.row_lo_0 = np.where(self.lo_finite, self.row_lo, 0.0)
         self.row_hi_0 = np.where(self.hi_finite, self.row_hi, 0.0)
+        self.norms = simplex.row_norms(self.start, self.end, self.value)
+        self.box = (lo, hi)
+        self.hint = lo.copy()
+        self.highs_passed = False
+
+    def _pass_highs(self) -> None:
+        """Pass the box's current LP (bounds as shrunk so far) to HiGHS."""
+        lo, hi = self.box
         self.cost[:] = 0.0
         self.cost_col = 0
         s = self.system
@@ -160,11 +175,38 @@ class LPShrink:
                                   self.value, self.integrality)
         if status == highspy.HighsStatus.kError:
             raise RuntimeError(f"HiGHS refused the LP of a box: {status}")
+        self.highs_passed = True
+
+    def _set_bounds(self, j: int) -> None:
+        """Tell HiGHS (if it holds the box) of a shrunk bound of variable ``j``."""
+        if self.highs_passed:
+            lo, hi = self.box
+            self.h.changeColBounds(j, lo[j], hi[j])
 
     def _solve(self, col: int, sense: float) -> str:
         """Optimise ``sense * x_col``; return the model status ("optimal", "infeasible" or
-        "unknown")."""
+        "unknown").  The compiled simplex first; HiGHS where it fails or where its
+        "infeasible" comes without a checked Farkas ray."""
+        t0 = time.perf_counter()
+        lo, hi = self.box
+        status, _ = simplex.dual_simplex(self.start, self.end, self.index, self.value,
+                                         self.norms, self.row_lo, self.row_hi, lo, hi, col,
+                                         sense, self.hint, self.state, self.x, self.y)
+        self.lps += 1
+        self.seconds += time.perf_counter() - t0
+        if status == simplex.OPTIMAL:
+            self.hint[:] = self.x
+            return "optimal"
+        if status == simplex.INFEASIBLE and self._ray_proves_empty(self.y):
+            return "infeasible"
+        self.fallbacks += 1
+        return self._solve_highs(col, sense)
+
+    def _solve_highs(self, col: int, sense: float) -> str:
+        """Optimise ``sense * x_col`` with HiGHS; its point and duals replace the simplex's."""
         h = self.h
+        if not self.highs_passed:
+            self._pass_highs()
         if col != self.cost_col:
             h.changeColCost(self.cost_col, 0.0)
             self.cost_col = col
@@ -175,18 +217,21 @@ class LPShrink:
         self.lps += 1
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kOptimal:
+            solution = h.getSolution()
+            self.x[:] = np.fromiter(solution.col_value, float, self.system.n_x)
+            self.y[:] = np.fromiter(solution.row_dual, float, self.n_row)
             return "optimal"
         if status == highspy.HighsModelStatus.kInfeasible:
-            return "infeasible"
+            return "infeasible" if self._highs_ray_proves_empty() else "uncertified"
         return "unknown"
 
     def _point(self) -> np.ndarray:
         """The optimal point of the last LP (a hint: never used as a bound)."""
-        return np.fromiter(self.h.getSolution().col_value, float, self.system.n_x)
+        return self.x
 
     def _duals(self) -> np.ndarray:
         """The row multipliers of the last LP."""
-        return np.fromiter(self.h.getSolution().row_dual, float, self.n_row)
+        return self.y
 
     def safe_lower_bound(self, c: np.ndarray, y: np.ndarray, lo: np.ndarray,
                          hi: np.ndarray) -> float:
@@ -206,8 +251,15 @@ class LPShrink:
         column = np.minimum(d * lo, d * hi)
         return sum_lower(np.concatenate([y_beta, column, -d_error * np.maximum(-lo, hi)]))
 
-    def _certified_infeasible(self, lo: np.ndarray, hi: np.ndarray) -> bool:
-        """Whether a dual ray proves the LP of the box infeasible (the primal simplex that found
+    def _ray_proves_empty(self, ray: np.ndarray) -> bool:
+        """Whether the row multipliers ``ray`` (either sign) prove the box's LP infeasible: the
+        proven lower bound of ``min 0`` over the relaxation is above zero."""
+        lo, hi = self.box
+        zero = np.zeros(self.system.n_x)
+        return any(self.safe_lower_bound(zero, sign * ray, lo, hi) > 0.0 for sign in (1.0, -1.0))
+
+    def _highs_ray_proves_empty(self) -> bool:
+        """Whether a dual ray from HiGHS proves the LP infeasible (the primal simplex that found
         it infeasible leaves no ray: the dual simplex is re-run from a cold start for one)."""
         h = self.h
         _, has_ray, ray = h.getDualRay()
@@ -218,11 +270,7 @@ class LPShrink:
             self.lps += 1
             _, has_ray, ray = h.getDualRay()
             h.setOptionValue("simplex_strategy", PRIMAL_SIMPLEX)
-        if not has_ray:
-            return False
-        ray = np.asarray(ray, dtype=float)
-        zero = np.zeros(self.system.n_x)
-        return any(self.safe_lower_bound(zero, sign * ray, lo, hi) > 0.0 for sign in (1.0, -1.0))
+        return has_ray and self._ray_proves_empty(np.asarray(ray, dtype=float))
 
     def shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float = 0.0,
                max_vars: int | None = None):
@@ -244,8 +292,8 @@ class LPShrink:
                     continue
                 status = self._solve(int(j), sense)
                 if status == "infeasible":
-                    if self._certified_infeasible(lo, hi):
-                        return None
+                    return None
+                if status == "uncertified":
                     self.uncertified += 1
                     continue
                 if status != "optimal":
@@ -266,12 +314,12 @@ class LPShrink:
                         return None
                     if new > lo[j]:
                         lo[j] = new
-                        self.h.changeColBounds(int(j), lo[j], hi[j])
+                        self._set_bounds(int(j))
                 else:
                     new = _outward_grid(-bound, -bound)[1]
                     if new < lo[j]:
                         return None
                     if new < hi[j]:
                         hi[j] = new
-                        self.h.changeColBounds(int(j), lo[j], hi[j])
+                        self._set_bounds(int(j))
         return lo, hi

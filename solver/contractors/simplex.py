@@ -1,0 +1,193 @@
+"""A compiled dual simplex for the LP shrink's small LPs: ``min sense * x_j`` over a relaxation.
+
+The LP is ``row_lo <= R x <= row_hi, lo <= x <= hi`` with ``R`` sparse (CSR).  It is solved in
+the *active-set* form of the bounded dual simplex: a basis is ``n`` active constraints (column
+bounds or rows, each at one of its bounds) whose gradients span ``R^n``; ``H`` is the inverse of
+their stacked gradients, so the vertex is ``x = H b`` and the multipliers ``lam = H^T c``.  The
+start, every column at a bound, is dual feasible for ``c = +-e_j``; each iteration lets the most
+violated constraint (its violation over its gradient's norm) enter and the one whose multiplier
+first reaches zero leave (Harris' two-pass ratio test), until no constraint is violated.  The
+basis is at most ``n`` wide whatever the row count, which on the shrink's LPs (tens of columns,
+about three times as many rows) makes an iteration a few microseconds.
+
+Nothing here is trusted for soundness: the caller turns the returned multipliers into a proven
+bound (Neumaier–Shcherbina), and an "infeasible" into a Farkas ray it checks the same way.  A
+solve that stalls or meets a tiny pivot says so (``FAILED``) and the caller uses HiGHS instead.
+Every loop runs in a fixed order, so a box's result depends on that box alone.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+OPTIMAL = 0
+INFEASIBLE = 1
+FAILED = 2
+PRIMAL_TOL = 1e-9
+DUAL_TOL = 1e-9
+PIVOT_TOL = 1e-9
+MAX_ITERATIONS = 400
+
+
+@numba.njit(cache=True)
+def row_norms(row_start: np.ndarray, row_end: np.ndarray, value: np.ndarray) -> np.ndarray:
+    """The Euclidean norm of every row of a CSR matrix (zero rows get 1)."""
+    m = len(row_start)
+    norms = np.ones(m)
+    for i in range(m):
+        total = 0.0
+        for t in range(row_start[i], row_end[i]):
+            total += value[t] * value[t]
+        if total > 0.0:
+            norms[i] = np.sqrt(total)
+    return norms
+
+
+@numba.njit(cache=True)
+def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
+                 value: np.ndarray, norms: np.ndarray, row_lo: np.ndarray, row_hi: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray, j: int, sense: float, hint: np.ndarray,
+                 state: tuple, x: np.ndarray, y: np.ndarray) -> tuple[int, int]:
+    """Minimise ``sense * x_j`` from a cold start; return ``(status, iterations)``.
+
+    On ``OPTIMAL``, ``x`` holds the vertex, ``y`` the row multipliers (``y_i > 0``: row ``i``
+    at its lower bound, ``< 0`` at its upper) and ``state`` (see :func:`new_state`) the optimal
+    basis.  On ``INFEASIBLE``, ``y`` holds a dual ray
+    (row part; the column part is implied).  ``hint`` picks each free column's starting bound
+    (the one nearer to it).
+    """
+    H, basis, side, b, where = state
+    n, m = len(lo), len(row_lo)
+    H[:] = 0.0
+    where[:] = -1
+    for p in range(n):
+        H[p, p] = 1.0
+        basis[p], where[p] = p, p
+        if lo[p] == hi[p]:
+            side[p], b[p] = 0.0, lo[p]
+        elif (p == j and sense > 0.0) or (p != j and hint[p] <= 0.5 * (lo[p] + hi[p])):
+            side[p], b[p] = 1.0, lo[p]
+        else:
+            side[p], b[p] = -1.0, hi[p]
+    x[:] = b
+    alpha = np.empty(n)
+    lam = np.empty(n)
+    for iteration in range(MAX_ITERATIONS):
+        # The most violated constraint outside the basis enters.
+        q, s, worst, target = -1, 0.0, PRIMAL_TOL, 0.0
+        for c in range(n):
+            if where[c] < 0:
+                if lo[c] - x[c] > worst:
+                    q, s, worst, target = c, 1.0, lo[c] - x[c], lo[c]
+                elif x[c] - hi[c] > worst:
+                    q, s, worst, target = c, -1.0, x[c] - hi[c], hi[c]
+        for i in range(m):
+            if where[n + i] < 0:
+                activity = _dot_row(row_start, row_end, index, value, i, x)
+                if (row_lo[i] - activity) / norms[i] > worst:
+                    q, s, worst, target = n + i, 1.0, (row_lo[i] - activity) / norms[i], row_lo[i]
+                elif (activity - row_hi[i]) / norms[i] > worst:
+                    q, s, worst, target = n + i, -1.0, (activity - row_hi[i]) / norms[i], row_hi[i]
+        for p in range(n):
+            lam[p] = sense * H[j, p]
+        if q < 0:
+            _row_multipliers(basis, lam, n, y)
+            return OPTIMAL, iteration
+        _entering_column(row_start, row_end, index, value, H, q, n, alpha)
+        # Harris' ratio test over the multipliers that the step drives towards zero.
+        bound = np.inf
+        for p in range(n):
+            if side[p] * s * alpha[p] > PIVOT_TOL:
+                bound = min(bound, (max(side[p] * lam[p], 0.0) + DUAL_TOL) / abs(alpha[p]))
+        r, best = -1, 0.0
+        for p in range(n):
+            if side[p] * s * alpha[p] > PIVOT_TOL and abs(alpha[p]) > best:
+                if max(side[p] * lam[p], 0.0) / abs(alpha[p]) <= bound:
+                    r, best = p, abs(alpha[p])
+        if r < 0:
+            if bound < np.inf:
+                return FAILED, iteration
+            y[:] = 0.0
+            if q >= n:
+                y[q - n] = s
+            for p in range(n):
+                if basis[p] >= n:
+                    y[basis[p] - n] = -s * alpha[p]
+            return INFEASIBLE, iteration
+        # The vertex moves along the leaving constraint's column of H until q is active.
+        if q < n:
+            theta = (target - x[q]) / alpha[r]
+        else:
+            theta = (target - _dot_row(row_start, row_end, index, value, q - n, x)) / alpha[r]
+        for c in range(n):
+            x[c] += theta * H[c, r]
+        _pivot(state, r, q, s, target, _fixed(lo, hi, row_lo, row_hi, q, n), alpha)
+    return FAILED, MAX_ITERATIONS
+
+
+@numba.njit(cache=True)
+def new_state(n: int, m: int) -> tuple:
+    """Work arrays of a basis: ``H`` (inverse of the active gradients), the constraint at each
+    position (``< n`` a column bound, ``n + i`` row ``i``), its side (+1 lower, -1 upper, 0
+    fixed), its bound value, and each constraint's position (-1 outside the basis)."""
+    return (np.eye(n), np.arange(n), np.zeros(n), np.zeros(n), np.full(n + m, -1))
+
+
+@numba.njit(cache=True)
+def _dot_row(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray, value: np.ndarray,
+             i: int, v: np.ndarray) -> float:
+    """Row ``i`` of the CSR matrix times ``v``."""
+    total = 0.0
+    for t in range(row_start[i], row_end[i]):
+        total += value[t] * v[index[t]]
+    return total
+
+
+@numba.njit(cache=True)
+def _fixed(lo: np.ndarray, hi: np.ndarray, row_lo: np.ndarray, row_hi: np.ndarray, q: int,
+           n: int) -> bool:
+    """Whether constraint ``q``'s two bounds coincide (an equation: it never leaves)."""
+    return lo[q] == hi[q] if q < n else row_lo[q - n] == row_hi[q - n]
+
+
+@numba.njit(cache=True)
+def _entering_column(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
+                     value: np.ndarray, H: np.ndarray, q: int, n: int, alpha: np.ndarray) -> None:
+    """``alpha = H^T g_q``: constraint ``q``'s gradient in terms of the basis' gradients."""
+    if q < n:
+        alpha[:] = H[q]
+        return
+    alpha[:] = 0.0
+    for t in range(row_start[q - n], row_end[q - n]):
+        v, row = value[t], index[t]
+        for p in range(n):
+            alpha[p] += v * H[row, p]
+
+
+@numba.njit(cache=True)
+def _pivot(state: tuple, r: int, q: int, s: float, target: float, fixed: bool,
+           alpha: np.ndarray) -> None:
+    """Replace the constraint at position ``r`` by ``q`` (active at ``target``, side ``s``):
+    ``H <- H - H[:, r] (alpha - e_r)^T / alpha_r``."""
+    H, basis, side, b, where = state
+    n = len(alpha)
+    where[basis[r]] = -1
+    basis[r], where[q], b[r] = q, r, target
+    side[r] = 0.0 if fixed else s
+    pivot = alpha[r]
+    for c in range(n):
+        h_r = H[c, r] / pivot
+        if h_r != 0.0:
+            for p in range(n):
+                H[c, p] -= h_r * alpha[p]
+        H[c, r] = h_r
+
+
+@numba.njit(cache=True)
+def _row_multipliers(basis: np.ndarray, lam: np.ndarray, n: int, y: np.ndarray) -> None:
+    """Scatter the basis' multipliers of rows into ``y`` (rows outside the basis get 0)."""
+    y[:] = 0.0
+    for p in range(n):
+        if basis[p] >= n:
+            y[basis[p] - n] = lam[p]
