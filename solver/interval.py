@@ -15,10 +15,13 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 U = 2.0**-53
 TINY = np.finfo(float).tiny
+PHI = U * (1.0 + 2.0 * U)
+ETA = 2.0**-1074
 
 
 def gamma(n: int) -> float:
@@ -39,6 +42,25 @@ def down(x: np.ndarray | float) -> np.ndarray | float:
 def up(x: np.ndarray | float) -> np.ndarray | float:
     """The float just above ``x``: an upper bound of the exact value ``x`` was rounded from."""
     return np.nextafter(x, np.inf)
+
+
+@numba.njit(cache=True)
+def succ(x: float) -> float:
+    """Compiled ``up`` of one float, without libm's ``nextafter`` call: ``x + max(ETA, PHI |x|)``
+    rounds to the float just above ``x`` (Rump, Zimmermann, Boldo, Melquiond, *Computing
+    predecessor and successor in rounding to nearest*, BIT 2009); near the subnormals, at
+    infinities and NaN, where that fails, ``nextafter`` itself."""
+    if not 1e-290 < abs(x) < np.inf:
+        return np.nextafter(x, np.inf)
+    return x + max(ETA, PHI * abs(x))
+
+
+@numba.njit(cache=True)
+def pred(x: float) -> float:
+    """Compiled ``down`` of one float (see :func:`succ`)."""
+    if not 1e-290 < abs(x) < np.inf:
+        return np.nextafter(x, -np.inf)
+    return x - max(ETA, PHI * abs(x))
 
 
 def sum_lower(terms: np.ndarray) -> float:

@@ -1,17 +1,24 @@
-"""Interval constraint propagation (HC4-style) over the expanded form, vectorised over boxes.
+"""Interval constraint propagation (HC4-style) over the expanded form, compiled, box by box.
 
 Every bound it computes is a proven enclosure (``solver.interval``): a row's sum of ``n`` terms
 by its error bound ``gamma(n + 3)`` relative to the row's magnitudes, products, quotients and
 square roots (one correctly rounded operation each) by one ulp outward, so floating-point
 rounding can never cut off a true solution (docs/theory.md §7, README "What is proven").  A
 candidate bound that came out NaN narrows nothing.
+
+A round narrows with every linear row (all rows against the box as the round found it), then
+with every square ``x_k = x_i**2``, then with every product ``x_k = x_i x_j`` (the products'
+``x_k`` first, then ``x_i = x_k / x_j`` and ``x_j = x_k / x_i``); a box runs rounds until the
+widest relative gain of a round falls under ``ratio``.  Each box is contracted on its own, so its
+result never depends on the other boxes of a batch.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from solver.interval import intersect, mul, outward, sqrt_down, sqrt_up, widen
+from solver.interval import TINY, gamma, pred, succ
 from solver.system import ExpandedSystem
 
 
@@ -20,123 +27,153 @@ class Propagation:
 
     def __init__(self, system: ExpandedSystem, max_rounds: int = 12, ratio: float = 0.02):
         rows, cols = np.nonzero(system.A)
-        self.rows, self.cols, self.vals = rows, cols, system.A[rows, cols]
-        self.b_nz = system.b[rows]
-        self.row_starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]]) if len(rows) else rows
-        self.row_of = np.zeros(system.A.shape[0], dtype=int)
-        self.row_of[np.unique(rows)] = np.arange(len(self.row_starts))
+        counts = np.bincount(rows, minlength=system.A.shape[0])
+        self.row_end = np.cumsum(counts)
+        self.row_start = self.row_end - counts
+        self.cols, self.vals = np.ascontiguousarray(cols), system.A[rows, cols]
+        self.b = system.b.astype(float)
         # A row's bound on one variable: n products, a sum of n terms, two subtractions.
-        self.row_ops = int(np.bincount(rows).max(initial=0)) + 3
-        self.lin_scatter = _Scatter(cols)
-        self.squares = system.squares
-        self.products = system.products
-        if len(system.products):
-            self.div_scatter = _Scatter(np.concatenate([system.products[:, 1],
-                                                        system.products[:, 2]]))
+        row_ops = int(counts.max(initial=0)) + 3
+        self.row_pad = (gamma(row_ops), row_ops * TINY)
+        self.squares = system.squares.reshape(-1, 2).astype(np.int64)
+        self.products = system.products.reshape(-1, 3).astype(np.int64)
         self.max_rounds = max_rounds
         self.ratio = ratio
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones.
-
-        Each box runs its own rounds until it stops gaining, so a box's result never depends on
-        the other boxes of the batch.
-        """
-        lo, hi = lo.copy(), hi.copy()
+        """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones."""
+        lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
         empty = np.zeros(len(lo), dtype=bool)
-        active = np.ones(len(lo), dtype=bool)
-        for _ in range(self.max_rounds):
-            (idx,) = np.nonzero(active)
-            if not len(idx):
-                break
-            a, b = lo[idx], hi[idx]
-            w0 = b - a
-            self._linear(a, b)
-            self._squares(a, b)
-            self._products(a, b)
-            lo[idx], hi[idx] = a, b
-            empty[idx] |= np.any(a > b, axis=1)
-            w1 = b - a
-            with np.errstate(over="ignore"):  # an emptied subnormal width: inf gain, inactive
-                gain = np.where(w0 > 0, (w0 - w1) / np.where(w0 > 0, w0, 1.0), 0.0).max(axis=1)
-            active[idx] = ~empty[idx] & (gain >= self.ratio)
+        _propagate(lo, hi, empty, self.row_start, self.row_end, self.cols, self.vals, self.b,
+                   self.row_pad[0], self.row_pad[1], self.squares, self.products,
+                   self.max_rounds, self.ratio)
         return lo, hi, empty
 
-    def _row_sums(self, terms: np.ndarray) -> np.ndarray:
-        """Per-row sums of per-nonzero terms, summed in a fixed order.
 
-        (A BLAS product would pick its summation order by batch size, and a box's bounds would
-        then depend on its batch mates.)
-        """
-        return np.add.reduceat(terms, self.row_starts, axis=1)[:, self.row_of]
-
-    def _linear(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Narrow every variable with every linear row ``sum_j a_j x_j = b``."""
-        if not len(self.vals):
-            return
-        a = self.vals
-        p, q = a * lo[:, self.cols], a * hi[:, self.cols]
-        t_lo, t_hi = np.minimum(p, q), np.maximum(p, q)
-        s_lo, s_hi = self._row_sums(t_lo), self._row_sums(t_hi)
-        mag = self._row_sums(np.abs(t_lo) + np.abs(t_hi))
-        rest_lo = s_lo[:, self.rows] - t_lo
-        rest_hi = s_hi[:, self.rows] - t_hi
-        r_lo, r_hi = outward(self.b_nz - rest_hi, self.b_nz - rest_lo,
-                             np.abs(self.b_nz) + mag[:, self.rows], self.row_ops)
-        u, v = r_lo / a, r_hi / a
-        self.lin_scatter.narrow(lo, hi, *widen(np.minimum(u, v), np.maximum(u, v)))
-
-    def _squares(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Narrow both sides of every ``x_k = x_i**2``."""
-        if not len(self.squares):
-            return
-        k, i = self.squares[:, 0], self.squares[:, 1]
-        a, b = lo[:, i], hi[:, i]
-        sq_lo = np.where(a > 0, a * a, np.where(b < 0, b * b, 0.0))
-        sq_hi = np.maximum(a * a, b * b)
-        sq_lo, sq_hi = widen(sq_lo, sq_hi)
-        lo[:, k], hi[:, k] = intersect(lo[:, k], hi[:, k], np.maximum(sq_lo, 0.0), sq_hi)
-        r_hi = sqrt_up(hi[:, k])
-        r_lo = sqrt_down(lo[:, k])
-        a = np.maximum(a, -r_hi)
-        b = np.minimum(b, r_hi)
-        a = np.where((a > -r_lo) & (r_lo > 0), np.maximum(a, r_lo), a)
-        b = np.where((b < r_lo) & (r_lo > 0), np.minimum(b, -r_lo), b)
-        lo[:, i] = a
-        hi[:, i] = b
-
-    def _products(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Narrow all three variables of every ``x_k = x_i * x_j``."""
-        if not len(self.products):
-            return
-        k, i, j = self.products[:, 0], self.products[:, 1], self.products[:, 2]
-        p_lo, p_hi = mul(lo[:, i], hi[:, i], lo[:, j], hi[:, j])
-        lo[:, k], hi[:, k] = intersect(lo[:, k], hi[:, k], p_lo, p_hi)
-        den = np.concatenate([j, i])
-        kk = np.concatenate([k, k])
-        d_lo, d_hi = lo[:, den], hi[:, den]
-        ok = (d_lo > 0) | (d_hi < 0)
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            inv_lo, inv_hi = widen(1.0 / np.where(ok, d_hi, 1.0), 1.0 / np.where(ok, d_lo, 1.0))
-            q_lo, q_hi = mul(lo[:, kk], hi[:, kk], inv_lo, inv_hi)
-        self.div_scatter.narrow(lo, hi, np.where(ok, q_lo, -np.inf), np.where(ok, q_hi, np.inf))
+@numba.njit(cache=True)
+def _fmax(a: float, b: float) -> float:
+    """``max`` that ignores a NaN operand (NumPy's ``fmax``)."""
+    if b != b:
+        return a
+    if a != a:
+        return b
+    return max(a, b)
 
 
-class _Scatter:
-    """Intersect many candidate intervals into their target variables (a grouped max/min)."""
+@numba.njit(cache=True)
+def _fmin(a: float, b: float) -> float:
+    """``min`` that ignores a NaN operand (NumPy's ``fmin``)."""
+    if b != b:
+        return a
+    if a != a:
+        return b
+    return min(a, b)
 
-    def __init__(self, targets: np.ndarray):
-        self.order = np.argsort(targets, kind="stable")
-        sorted_targets = targets[self.order]
-        self.starts = np.flatnonzero(np.r_[True, sorted_targets[1:] != sorted_targets[:-1]])
-        self.targets = sorted_targets[self.starts]
 
-    def narrow(self, lo: np.ndarray, hi: np.ndarray, c_lo: np.ndarray, c_hi: np.ndarray) -> None:
-        """``lo[:, t] = max(lo[:, t], c_lo of t)`` and the same with min for ``hi`` (NaN
-        candidates ignored)."""
-        if not len(self.order):
-            return
-        best_lo = np.fmax.reduceat(c_lo[:, self.order], self.starts, axis=1)
-        best_hi = np.fmin.reduceat(c_hi[:, self.order], self.starts, axis=1)
-        t = self.targets
-        lo[:, t], hi[:, t] = intersect(lo[:, t], hi[:, t], best_lo, best_hi)
+@numba.njit(cache=True)
+def _mul(a: float, b: float, c: float, d: float) -> tuple[float, float]:
+    """Proven enclosure of ``[a, b] * [c, d]`` (corner products, one ulp outward); NaN if a
+    corner is NaN (``0 * inf``), which then narrows nothing."""
+    p1, p2, p3, p4 = a * c, a * d, b * c, b * d
+    if p1 != p1 or p2 != p2 or p3 != p3 or p4 != p4:
+        return np.nan, np.nan
+    return (pred(min(min(p1, p2), min(p3, p4))), succ(max(max(p1, p2), max(p3, p4))))
+
+
+@numba.njit(cache=True)
+def _propagate(lo, hi, empty, row_start, row_end, cols, vals, b, pad_rel, pad_abs, squares,
+               products, max_rounds, ratio) -> None:
+    """Contract every box (row) of ``lo, hi`` in place; flag the empty ones in ``empty``."""
+    n = lo.shape[1]
+    w0 = np.empty(n)
+    c_lo, c_hi = np.empty(n), np.empty(n)
+    for box in range(lo.shape[0]):
+        lb, ub = lo[box], hi[box]
+        for _ in range(max_rounds):
+            for v in range(n):
+                w0[v] = ub[v] - lb[v]
+            _linear(lb, ub, row_start, row_end, cols, vals, b, pad_rel, pad_abs, c_lo, c_hi)
+            _squares(lb, ub, squares)
+            _products(lb, ub, products, c_lo, c_hi)
+            gain = 0.0
+            for v in range(n):
+                if lb[v] > ub[v]:
+                    empty[box] = True
+                if w0[v] > 0.0:
+                    gain = max(gain, (w0[v] - (ub[v] - lb[v])) / w0[v])
+            if empty[box] or not gain >= ratio:
+                break
+
+
+@numba.njit(cache=True)
+def _linear(lb, ub, row_start, row_end, cols, vals, b, pad_rel, pad_abs, c_lo, c_hi) -> None:
+    """Narrow every variable with every linear row ``sum_j a_j x_j = b`` (rows against the box
+    as it was before this step; candidates intersected per variable, NaN ignored)."""
+    c_lo[:] = -np.inf
+    c_hi[:] = np.inf
+    for r in range(len(row_start)):
+        s_lo = s_hi = mag = 0.0
+        for t in range(row_start[r], row_end[r]):
+            p, q = vals[t] * lb[cols[t]], vals[t] * ub[cols[t]]
+            s_lo += min(p, q)
+            s_hi += max(p, q)
+            mag += abs(p) + abs(q)
+        slack = pad_rel * (abs(b[r]) + mag) + pad_abs
+        for t in range(row_start[r], row_end[r]):
+            a = vals[t]
+            p, q = a * lb[cols[t]], a * ub[cols[t]]
+            r_lo = pred(b[r] - (s_hi - max(p, q)) - slack)
+            r_hi = succ(b[r] - (s_lo - min(p, q)) + slack)
+            u, v = r_lo / a, r_hi / a
+            if u != u or v != v:
+                continue  # an inf - inf somewhere: no candidate
+            j = cols[t]
+            c_lo[j] = _fmax(c_lo[j], pred(min(u, v)))
+            c_hi[j] = _fmin(c_hi[j], succ(max(u, v)))
+    for j in range(len(lb)):
+        lb[j] = _fmax(lb[j], c_lo[j])
+        ub[j] = _fmin(ub[j], c_hi[j])
+
+
+@numba.njit(cache=True)
+def _squares(lb, ub, squares) -> None:
+    """Narrow both sides of every ``x_k = x_i**2``."""
+    for s in range(len(squares)):
+        k, i = squares[s, 0], squares[s, 1]
+        a, c = lb[i], ub[i]
+        sq_lo = a * a if a > 0.0 else (c * c if c < 0.0 else 0.0)
+        sq_hi = max(a * a, c * c)
+        lb[k] = _fmax(lb[k], max(pred(sq_lo), 0.0))
+        ub[k] = _fmin(ub[k], succ(sq_hi))
+        r_hi = succ(np.sqrt(max(ub[k], 0.0)))
+        r_lo = max(pred(np.sqrt(max(lb[k], 0.0))), 0.0)
+        a = max(a, -r_hi)
+        c = min(c, r_hi)
+        if a > -r_lo and r_lo > 0.0:
+            a = max(a, r_lo)
+        if c < r_lo and r_lo > 0.0:
+            c = min(c, -r_lo)
+        lb[i], ub[i] = a, c
+
+
+@numba.njit(cache=True)
+def _products(lb, ub, products, c_lo, c_hi) -> None:
+    """Narrow all three variables of every ``x_k = x_i * x_j``: every ``x_k`` by its factors,
+    then every factor by ``x_k`` over the other factor where that excludes zero."""
+    for p in range(len(products)):
+        k, i, j = products[p, 0], products[p, 1], products[p, 2]
+        p_lo, p_hi = _mul(lb[i], ub[i], lb[j], ub[j])
+        lb[k], ub[k] = _fmax(lb[k], p_lo), _fmin(ub[k], p_hi)
+    c_lo[:] = -np.inf
+    c_hi[:] = np.inf
+    for p in range(len(products)):
+        k = products[p, 0]
+        for target, den in ((products[p, 1], products[p, 2]), (products[p, 2], products[p, 1])):
+            d_lo, d_hi = lb[den], ub[den]
+            if d_lo > 0.0 or d_hi < 0.0:
+                q_lo, q_hi = _mul(lb[k], ub[k], pred(1.0 / d_hi), succ(1.0 / d_lo))
+                c_lo[target] = _fmax(c_lo[target], q_lo)
+                c_hi[target] = _fmin(c_hi[target], q_hi)
+    for v in range(len(lb)):
+        lb[v] = _fmax(lb[v], c_lo[v])
+        ub[v] = _fmin(ub[v], c_hi[v])
