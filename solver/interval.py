@@ -13,8 +13,6 @@ subtraction's own rounding cannot pull it back in.
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
@@ -24,6 +22,7 @@ PHI = U * (1.0 + 2.0 * U)
 ETA = 2.0**-1074
 
 
+@numba.njit(cache=True)
 def gamma(n: int) -> float:
     """Higham's ``gamma_n = n u / (1 - n u)``, doubled to cover the rounding of the bound itself."""
     return 2.0 * n * U / (1.0 - n * U)
@@ -61,15 +60,6 @@ def pred(x: float) -> float:
     if not 1e-290 < abs(x) < np.inf:
         return np.nextafter(x, -np.inf)
     return x - max(ETA, PHI * abs(x))
-
-
-def sum_lower(terms: np.ndarray) -> float:
-    """A lower bound of the exact sum of the reals that ``terms`` approximate (each a product
-    or difference of two floats, so within ``u`` relative of its exact value)."""
-    n = terms.size
-    total = float(terms.sum())
-    error = gamma(n + 2) * float(np.abs(terms).sum()) + n * TINY
-    return math.nextafter(total - error, -math.inf)
 
 
 def pad(magnitude: np.ndarray | float, n_ops: int) -> np.ndarray | float:

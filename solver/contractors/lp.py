@@ -26,10 +26,11 @@ import sys
 import time
 
 import highspy
+import numba
 import numpy as np
 
 from solver.contractors import simplex
-from solver.interval import down, gamma, sum_lower, up
+from solver.interval import TINY, down, gamma, pred, up
 from solver.system import ExpandedSystem
 
 GRID = 2.0**-32
@@ -92,7 +93,6 @@ class LPShrink:
         self.start = np.r_[0, np.cumsum(lengths)[:-1]].astype(np.int32)
         self.end = np.cumsum(lengths).astype(np.int32)
         self.index = np.concatenate(index).astype(np.int32) if index else np.zeros(0, np.int32)
-        self.row_of = np.repeat(np.arange(self.n_row), lengths)
         self.col_terms = int(np.bincount(self.index, minlength=s.n_x).max(initial=0)) + 1
         lin = [s.A[r, ix] for r, ix in enumerate(index[: self.n_lin])]
         self.value = np.concatenate(lin + [np.ones(len(self.index) - sum(map(len, lin)))])
@@ -103,8 +103,6 @@ class LPShrink:
         self.pr_pos = base + 3 * np.arange(4 * len(s.products)).reshape(-1, 4)
         self.row_lo = np.r_[s.b, np.full(self.n_row - self.n_lin, -_INF)]
         self.row_hi = np.r_[s.b, np.full(self.n_row - self.n_lin, _INF)]
-        self.R = np.zeros((self.n_row, s.n_x))
-        self.abs_R = np.zeros_like(self.R)
         # |fl(d_j) - d_j| <= gamma(k + 1) (|c_j| + sum_i |R_ij y_i|) for k terms per column; the
         # doubled gamma also covers the rounding of that bound and of its product with |x_j|.
         self.d_gamma = 2.0 * gamma(self.col_terms + 2)
@@ -153,12 +151,6 @@ class LPShrink:
         fails on one of the box's LPs.
         """
         self._relaxation_rows(lo, hi)
-        self.R[self.row_of, self.index] = self.value
-        np.abs(self.R, out=self.abs_R)
-        self.lo_finite = np.isfinite(self.row_lo)
-        self.hi_finite = np.isfinite(self.row_hi)
-        self.row_lo_0 = np.where(self.lo_finite, self.row_lo, 0.0)
-        self.row_hi_0 = np.where(self.hi_finite, self.row_hi, 0.0)
         self.norms = simplex.row_norms(self.start, self.end, self.value)
         self.box = (lo, hi)
         self.hint = lo.copy()
@@ -241,15 +233,8 @@ class LPShrink:
         A multiplier whose row bound is infinite on its side is dropped (any ``y`` gives a
         bound); ``d = c - R^T y`` is enclosed by its computed value plus a proven error bound.
         """
-        positive = y > 0
-        y = np.where(np.where(positive, self.lo_finite, self.hi_finite), y, 0.0)
-        y_beta = y * np.where(positive, self.row_lo_0, self.row_hi_0)
-        # elementwise sums, not BLAS: their order, hence their rounding, is fixed by the shapes
-        d = c - (self.R * y[:, None]).sum(axis=0)
-        d_error = self.d_gamma * (np.abs(c) + (self.abs_R * np.abs(y)[:, None]).sum(axis=0))
-        d_error += self.d_tiny
-        column = np.minimum(d * lo, d * hi)
-        return sum_lower(np.concatenate([y_beta, column, -d_error * np.maximum(-lo, hi)]))
+        return _safe_bound(self.start, self.end, self.index, self.value, self.row_lo,
+                           self.row_hi, c, y, lo, hi, self.d_gamma, self.d_tiny)
 
     def _ray_proves_empty(self, ray: np.ndarray) -> bool:
         """Whether the row multipliers ``ray`` (either sign) prove the box's LP infeasible: the
@@ -323,3 +308,33 @@ class LPShrink:
                         hi[j] = new
                         self._set_bounds(int(j))
         return lo, hi
+
+
+@numba.njit(cache=True)
+def _safe_bound(start: np.ndarray, end: np.ndarray, index: np.ndarray, value: np.ndarray,
+                row_lo: np.ndarray, row_hi: np.ndarray, c: np.ndarray, y: np.ndarray,
+                lo: np.ndarray, hi: np.ndarray, d_gamma: float, d_tiny: float) -> float:
+    """The Neumaier–Shcherbina bound of :meth:`LPShrink.safe_lower_bound`, compiled: ``R`` in
+    CSR form, every sum in a fixed order (its error bound holds for any order)."""
+    n, m = len(lo), len(row_lo)
+    d = c.copy()
+    d_abs = np.abs(c)
+    total = magnitude = 0.0
+    for i in range(m):
+        bound = row_lo[i] if y[i] > 0.0 else row_hi[i]
+        if y[i] == 0.0 or not np.isfinite(bound):
+            continue  # its row is unbounded on the side y_i selects: dropped
+        term = y[i] * bound
+        total += term
+        magnitude += abs(term)
+        for t in range(start[i], end[i]):
+            d[index[t]] -= value[t] * y[i]
+            d_abs[index[t]] += abs(value[t] * y[i])
+    for j in range(n):
+        error = d_gamma * d_abs[j] + d_tiny
+        column = min(d[j] * lo[j], d[j] * hi[j])
+        reach = -error * max(-lo[j], hi[j])
+        total += column + reach
+        magnitude += abs(column) + abs(reach)
+    terms = m + 2 * n
+    return pred(total - (gamma(terms + 2) * magnitude + terms * TINY))
