@@ -1,12 +1,13 @@
 """The LP shrink (docs/theory.md §7): bound each y variable over the linear relaxation of a box.
 
-One HiGHS model per system is kept; per box the whole model (column bounds, the coefficients and
-right-hand sides of the relaxation rows) is passed anew, so a box's result depends on the box
-alone, and the LPs of one box (one per variable and sense) warm-start from each other.  Rows, in
-order: the linear equations ``A x = b``; per square ``x_k = x_i**2`` on ``[v, u]`` the tangents at
-``v`` and ``u`` and the secant; per product ``x_k = x_i x_j`` the four McCormick inequalities.
+Per box the relaxation rows are set anew from the box (so a box's result depends on the box
+alone) and every LP ``min +-x_j`` is solved by the compiled dual simplex
+(``solver.contractors.simplex``), cold from the column bounds; HiGHS gets the box's model only
+where that simplex fails.  Rows, in order: the linear equations ``A x = b``; per square
+``x_k = x_i**2`` on ``[v, u]`` the tangents at ``v`` and ``u`` and the secant; per product
+``x_k = x_i x_j`` the four McCormick inequalities.
 
-Rigour (nothing here trusts HiGHS's tolerances):
+Rigour (nothing here trusts either solver's tolerances):
 
 * the relaxation rows are valid in exact arithmetic: their constants are rounded outward and the
   one rounded coefficient (the secant's slope ``u + v``) has its error added to the row's bound;
@@ -15,8 +16,9 @@ Rigour (nothing here trusts HiGHS's tolerances):
   ``min c.x >= sum_i y_i beta_i + sum_j min_{x_j in [lo_j, hi_j]} (c - R^T y)_j x_j`` over the
   polytope, ``beta_i`` the row bound that the sign of ``y_i`` selects; the primal optimum is
   never used as a bound;
-* "infeasible" is accepted only when a Farkas ray from HiGHS, checked the same way (the bound of
-  ``min 0`` above zero), proves it; otherwise the box is kept and ``uncertified`` counts it.
+* "infeasible" is accepted only when a Farkas ray, checked the same way (the bound of ``min 0``
+  above zero), proves it; a simplex ray that does not is handed to HiGHS, and a HiGHS
+  "infeasible" without a proving ray keeps the box (``uncertified`` counts it).
 """
 
 from __future__ import annotations
