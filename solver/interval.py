@@ -62,6 +62,27 @@ def pred(x: float) -> float:
     return x - max(ETA, PHI * abs(x))
 
 
+@numba.njit(cache=True)
+def maxnum(a: float, b: float) -> float:
+    """IEEE 754 ``maxNum``: the larger of two floats, a NaN operand ignored (so a NaN candidate
+    bound narrows nothing)."""
+    if b != b:
+        return a
+    if a != a:
+        return b
+    return max(a, b)
+
+
+@numba.njit(cache=True)
+def minnum(a: float, b: float) -> float:
+    """IEEE 754 ``minNum`` (see :func:`maxnum`)."""
+    if b != b:
+        return a
+    if a != a:
+        return b
+    return min(a, b)
+
+
 def pad(magnitude: np.ndarray | float, n_ops: int) -> np.ndarray | float:
     """The rounding-error bound of a result computed with ``n_ops`` rounded operations (sums,
     products) from terms whose absolute values sum to ``magnitude``: ``gamma(n_ops) *

@@ -1,4 +1,4 @@
-"""First-order linearization contractor: a preconditioned Jacobi sweep, vectorised over boxes.
+"""First-order linearization contractor: a preconditioned Jacobi sweep, compiled, box by box.
 
 Around the box midpoint ``m`` (radius ``r``) every definition is affine up to a bounded error:
 ``x_i**2 = 2 m_i x_i - m_i**2 + e`` with ``e = (x_i - m_i)**2`` in ``[0, r_i**2]``, and
@@ -10,96 +10,52 @@ plus an interval, and turns ``A x = b`` into an interval linear system
 pivots weighted by the variables' radii) and solving each preconditioned row for each of its
 variables, every row against the box as it was before the sweep (a Jacobi sweep), narrows the
 box.  Every step is an interval enclosure with a proven rounding-error bound
-(``solver.interval``), so no solution is lost.  On small boxes this is nearly as tight as the LP
-shrink at a small fraction of its cost; it lets most boxes be decided without an LP.
+(``solver.interval``; each bound holds whatever the order of its sums), so no solution is lost.
+On small boxes this is nearly as tight as the LP shrink at a small fraction of its cost; it lets
+most boxes be decided without an LP.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from solver.interval import TINY, down, intersect, pad, radius, up, widen
+from solver.interval import TINY, gamma, maxnum, minnum, pred, succ
 from solver.system import ExpandedSystem
 
 PIVOT_TOL = 1e-9
 OPS_PER_LEVEL = 4  # rounded operations per definition step of an affine form (at most)
 
 
-def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Batched ``M v`` summed in an order fixed by the shapes of one box (not of the batch)."""
-    return (M * v[:, None, :]).sum(axis=-1)
-
-
-def _matmat(P: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """Batched ``P M`` with the same batch-independent summation order."""
-    return (P[:, :, :, None] * M[:, None, :, :]).sum(axis=2)
-
-
-def _definition_order(system: ExpandedSystem) -> list[tuple[int, int, int]]:
+def _definition_order(system: ExpandedSystem) -> np.ndarray:
     """Definitions ``(k, i, j)`` (``j = -1`` for a square) in dependency order, factors first
-    (the system's definition waves, flattened)."""
+    (the system's definition waves, flattened), as an ``(n_def, 3)`` array."""
     squares = set(system.squares[:, 0].tolist())
-    return [(int(k), int(i), -1 if int(k) in squares else int(j))
-            for wave in system.definition_levels for k, i, j in zip(*wave, strict=True)]
+    order = [(int(k), int(i), -1 if int(k) in squares else int(j))
+             for wave in system.definition_levels for k, i, j in zip(*wave, strict=True)]
+    return np.array(order, dtype=np.int64).reshape(-1, 3)
 
 
 class Linearization:
-    """Contract many boxes at once with the preconditioned first-order linearization."""
+    """Contract many boxes with the preconditioned first-order linearization."""
 
     def __init__(self, system: ExpandedSystem):
-        self.A = system.A
-        self.b = system.b
+        self.A = np.ascontiguousarray(system.A, dtype=float)
+        self.b = np.ascontiguousarray(system.b, dtype=float)
         self.order = _definition_order(system)
-        self.levels = system.definition_levels
+        self.n_levels = len(system.definition_levels)
         defined = np.zeros(system.n_x, dtype=bool)
-        defined[[d[0] for d in self.order]] = True
+        defined[self.order[:, 0]] = True
         self.free = np.nonzero(~defined)[0]
         self.defined = np.nonzero(defined)[0]
 
-    def _forms(self, mid: np.ndarray, rad: np.ndarray, big: np.ndarray):
-        """Affine forms ``x = t0 + T x_F + [ec - er, ec + er]`` of every variable, per box, for
-        every ``x`` with ``|x - mid| <= rad`` and ``|x| <= big``; ``er`` includes the proven
-        bound of the forms' own rounding errors.
-
-        That bound follows the recurrence with absolute values (``mag`` bounds
-        ``|T| big_F + |t0| + |ec| + er`` in exact arithmetic, plus ``TINY`` per step for
-        underflow): each definition step costs at most ``OPS_PER_LEVEL`` rounded operations on
-        top of the errors of its factors' forms, scaled by ``|m|``.
-        """
-        kb, n = mid.shape
-        nf = len(self.free)
-        T = np.zeros((kb, n, nf))
-        T[:, self.free, np.arange(nf)] = 1.0
-        t0 = np.zeros((kb, n))
-        ec = np.zeros((kb, n))
-        er = np.zeros((kb, n))
-        mag = big.copy()
-        floor = TINY * (big[:, self.free].sum(axis=1) + OPS_PER_LEVEL)
-        for k, i, j in self.order:
-            if j < 0:
-                mi, ri = mid[:, i : i + 1], rad[:, i]
-                T[:, k] = 2.0 * mi * T[:, i]
-                t0[:, k] = 2.0 * mi[:, 0] * t0[:, i] - mi[:, 0] ** 2
-                ec[:, k] = 2.0 * mi[:, 0] * ec[:, i] + 0.5 * ri**2
-                er[:, k] = 2.0 * np.abs(mi[:, 0]) * er[:, i] + 0.5 * ri**2
-                mag[:, k] = 2.0 * np.abs(mi[:, 0]) * mag[:, i] + mi[:, 0] ** 2 + ri**2 + floor
-            else:
-                mi, mj = mid[:, i], mid[:, j]
-                T[:, k] = mj[:, None] * T[:, i] + mi[:, None] * T[:, j]
-                t0[:, k] = mj * t0[:, i] + mi * t0[:, j] - mi * mj
-                ec[:, k] = mj * ec[:, i] + mi * ec[:, j]
-                er[:, k] = (np.abs(mj) * er[:, i] + np.abs(mi) * er[:, j]
-                            + rad[:, i] * rad[:, j])
-                mag[:, k] = (np.abs(mj) * mag[:, i] + np.abs(mi) * mag[:, j]
-                             + np.abs(mi * mj) + rad[:, i] * rad[:, j] + floor)
-        D = self.defined
-        er[:, D] += pad(mag[:, D], OPS_PER_LEVEL * (len(self.levels) + 1))
-        return T, t0, ec, er
-
-    def _lift(self, x: np.ndarray) -> None:
-        """Set every defined variable of points ``x`` from its definition, in place."""
-        for k, i, j in self.levels:
-            x[:, k] = x[:, i] * x[:, j]
+    def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones."""
+        lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+        empty = np.zeros(len(lo), dtype=bool)
+        _contract(lo, hi, empty, self.A, self.b, self.order, self.n_levels, self.free,
+                  self.defined)
+        return lo, hi, empty
 
     def holds_solution(self, lo: np.ndarray, hi: np.ndarray, iterations: int = 2,
                        tol: float = 1e-6) -> np.ndarray:
@@ -108,107 +64,261 @@ class Linearization:
         Only used to skip an LP that could not empty such a box anyway; a box is never dropped
         or kept on its account.
         """
-        F = self.free
-        x = 0.5 * (lo + hi)
-        self._lift(x)
-        scale = (hi - lo)[:, F]
-        A = np.broadcast_to(self.A, (len(x), *self.A.shape))
-        zero = np.zeros_like(x)
-        for _ in range(iterations):
-            T = self._forms(x, zero, np.abs(x))[0]
-            MD = _matmat(A, T) * scale[:, None, :]
-            r = self.b[None] - _matvec(A, x)
-            x[:, F] += scale * _matvec(np.linalg.pinv(MD), r)
-            self._lift(x)
-        r = self.b[None] - _matvec(A, x)
-        inside = np.all((x >= lo - tol) & (x <= hi + tol), axis=1)
-        return inside & (np.abs(r).max(axis=1, initial=0.0) < tol)
+        solved = np.zeros(len(lo), dtype=bool)
+        _holds_solution(np.asarray(lo, float), np.asarray(hi, float), solved, self.A, self.b,
+                        self.order, self.free, iterations, tol)
+        return solved
 
-    @staticmethod
-    def _preconditioner(M: np.ndarray, rad: np.ndarray) -> np.ndarray:
-        """Gauss–Jordan row operations ``P`` that make ``P M`` unit on a set of pivot columns."""
-        k, R, n = M.shape
-        W = M * rad[:, None, :]
-        P = np.broadcast_to(np.eye(R), (k, R, R)).copy()
-        free_r = np.ones((k, R), dtype=bool)
-        free_c = np.ones((k, n), dtype=bool)
-        ar = np.arange(k)
-        tol = PIVOT_TOL * (1.0 + np.abs(W).max(axis=(1, 2)))
-        for _ in range(min(R, n)):
-            score = np.abs(W) * free_r[:, :, None] * free_c[:, None, :]
-            pr, pc = np.divmod(score.reshape(k, -1).argmax(axis=1), n)
-            piv = W[ar, pr, pc]
-            live = np.abs(piv) > tol
-            if not live.any():
-                break
-            piv = np.where(live, piv, 1.0)
-            W[ar, pr] /= piv[:, None]
-            P[ar, pr] /= piv[:, None]
-            f = np.where(live[:, None], W[ar, :, pc], 0.0)
-            f[ar, pr] = 0.0
-            W -= f[:, :, None] * W[ar, pr][:, None, :]
-            P -= f[:, :, None] * P[ar, pr][:, None, :]
-            free_r[ar, pr] &= ~live
-            free_c[ar, pc] &= ~live
-        return P
 
-    def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones."""
-        mid = 0.5 * (lo + hi)
-        rad = radius(lo, hi, mid)
-        T, t0, ec, er = self._forms(mid, rad, np.maximum(np.abs(lo), np.abs(hi)))
-        if len(self.A):
-            lo, hi, empty = self._jacobi(lo, hi, mid, rad, T, t0, ec, er)
+@numba.njit(cache=True)
+def _forms(mid, rad, big, order, n_levels, free):
+    """Affine forms ``x = t0 + T x_F + [ec - er, ec + er]`` of every variable of one box, for
+    every ``x`` with ``|x - mid| <= rad`` and ``|x| <= big``; ``er`` includes the proven
+    bound of the forms' own rounding errors.
+
+    That bound follows the recurrence with absolute values (``mag`` bounds
+    ``|T| big_F + |t0| + |ec| + er`` in exact arithmetic, plus ``TINY`` per step for
+    underflow): each definition step costs at most ``OPS_PER_LEVEL`` rounded operations on
+    top of the errors of its factors' forms, scaled by ``|m|``.
+    """
+    n, nf = len(mid), len(free)
+    T = np.zeros((n, nf))
+    t0, ec, er = np.zeros(n), np.zeros(n), np.zeros(n)
+    mag = big.copy()
+    floor = 0.0
+    for f in range(nf):
+        T[free[f], f] = 1.0
+        floor += big[free[f]]
+    floor = TINY * (floor + OPS_PER_LEVEL)
+    for d in range(len(order)):
+        k, i, j = order[d, 0], order[d, 1], order[d, 2]
+        if j < 0:
+            mi, ri = mid[i], rad[i]
+            for f in range(nf):
+                T[k, f] = 2.0 * mi * T[i, f]
+            t0[k] = 2.0 * mi * t0[i] - mi * mi
+            ec[k] = 2.0 * mi * ec[i] + 0.5 * (ri * ri)
+            er[k] = 2.0 * abs(mi) * er[i] + 0.5 * (ri * ri)
+            mag[k] = 2.0 * abs(mi) * mag[i] + mi * mi + ri * ri + floor
         else:
-            lo, hi, empty = lo.copy(), hi.copy(), np.zeros(len(lo), dtype=bool)
-        # The affine forms also enclose the defined variables over the narrowed free box.
-        F, D = self.free, self.defined
-        f_mid = 0.5 * (lo[:, F] + hi[:, F])
-        f_rad = radius(lo[:, F], hi[:, F], f_mid)
-        TD, absTD = T[:, D], np.abs(T[:, D])
-        c = t0[:, D] + ec[:, D] + _matvec(TD, f_mid)
-        w = er[:, D] + _matvec(absTD, f_rad)
-        error = pad(np.abs(t0[:, D]) + np.abs(ec[:, D]) + _matvec(absTD, np.abs(f_mid)) + w,
-                    len(F) + 3)
-        lo[:, D], hi[:, D] = intersect(lo[:, D], hi[:, D], *widen(c - w, c + w, error))
-        return lo, hi, empty | np.any(lo > hi, axis=1)
+            mi, mj = mid[i], mid[j]
+            for f in range(nf):
+                T[k, f] = mj * T[i, f] + mi * T[j, f]
+            t0[k] = mj * t0[i] + mi * t0[j] - mi * mj
+            ec[k] = mj * ec[i] + mi * ec[j]
+            er[k] = abs(mj) * er[i] + abs(mi) * er[j] + rad[i] * rad[j]
+            mag[k] = (abs(mj) * mag[i] + abs(mi) * mag[j] + abs(mi * mj) + rad[i] * rad[j]
+                      + floor)
+    n_ops = OPS_PER_LEVEL * (n_levels + 1)
+    for d in range(len(order)):
+        k = order[d, 0]
+        er[k] += gamma(n_ops) * mag[k] + n_ops * TINY
+    return T, t0, ec, er
 
-    def _jacobi(self, lo, hi, mid, rad, T, t0, ec, er):
-        """Narrow the free variables with the preconditioned linear rows, each row solved for
-        each variable against the box before the sweep (a Jacobi sweep)."""
-        F = self.free
-        A, absA = self.A, np.abs(self.A)
-        n, nf, R = A.shape[1], len(F), A.shape[0]
-        M = _matmat(np.broadcast_to(A, (len(T), *A.shape)), T)
-        absM = np.abs(M)
-        c = self.b[None] - _matvec(A[None], t0 + ec)
-        g = c - _matvec(M, mid[:, F])
-        # M (x_F - mid_F) = g - A delta (|delta| <= er) holds for the computed M, c, g up to
-        # their rounding errors, bounded through |A| (|T| (|mid_F| + rad_F)) and |M| |mid_F|.
-        spread = _matvec(np.abs(T), np.abs(mid[:, F]) + rad[:, F])
-        rows = (np.abs(self.b)[None] + _matvec(absA[None], np.abs(t0) + np.abs(ec) + er + spread)
-                + _matvec(absM, np.abs(mid[:, F])))
-        e = _matvec(absA[None], er) + pad(rows, n + nf + 4)
-        P = self._preconditioner(M, rad[:, F])
-        G = _matmat(P, M)
-        absP = np.abs(P)
-        q_c = _matvec(P, g)
-        q_r = _matvec(absP, e) + pad(_matvec(absP, e + np.abs(g) + _matvec(absM, rad[:, F])),
-                                     R + 2)
+
+@numba.njit(cache=True)
+def _pad(magnitude: float, n_ops: int) -> float:
+    """``solver.interval.pad`` of one float."""
+    return gamma(n_ops) * magnitude + n_ops * TINY
+
+
+@numba.njit(cache=True)
+def _radius(lo: float, hi: float, mid: float) -> float:
+    """``solver.interval.radius`` of one interval."""
+    return max(succ(hi - mid), succ(mid - lo))
+
+
+@numba.njit(cache=True)
+def _preconditioner(M, rad_f):
+    """Gauss–Jordan row operations ``P`` that make ``P M`` unit on a set of pivot columns
+    (pivots chosen largest first in ``M`` scaled by the free variables' radii)."""
+    R, nf = M.shape
+    W = M * rad_f.reshape(1, nf)
+    P = np.eye(R)
+    free_r = np.ones(R, dtype=np.bool_)
+    free_c = np.ones(nf, dtype=np.bool_)
+    tol = PIVOT_TOL * (1.0 + np.abs(W).max()) if W.size else PIVOT_TOL
+    for _ in range(min(R, nf)):
+        pr, pc, best = -1, -1, -1.0
+        for r in range(R):
+            if free_r[r]:
+                for c in range(nf):
+                    if free_c[c] and abs(W[r, c]) > best:
+                        pr, pc, best = r, c, abs(W[r, c])
+        if best <= tol:
+            break
+        piv = W[pr, pc]
+        W[pr] /= piv
+        P[pr] /= piv
+        for r in range(R):
+            f = W[r, pc]
+            if r != pr and f != 0.0:
+                W[r] -= f * W[pr]
+                P[r] -= f * P[pr]
+        free_r[pr] = False
+        free_c[pc] = False
+    return P
+
+
+@numba.njit(cache=True)
+def _contract(lo, hi, empty, A, b, order, n_levels, free, defined) -> None:
+    """Contract every box of ``lo, hi`` in place; flag the boxes proven empty."""
+    n, nf, R = lo.shape[1], len(free), len(b)
+    for box in range(lo.shape[0]):
+        lb, ub = lo[box], hi[box]
+        mid = 0.5 * (lb + ub)
+        rad = np.empty(n)
+        for v in range(n):
+            rad[v] = _radius(lb[v], ub[v], mid[v])
+        T, t0, ec, er = _forms(mid, rad, np.maximum(np.abs(lb), np.abs(ub)), order, n_levels,
+                               free)
+        if R:
+            empty[box] = _jacobi(lb, ub, mid, rad, T, t0, ec, er, A, b, free)
+        # The affine forms also enclose the defined variables over the narrowed free box.
+        f_mid = np.empty(nf)
+        f_rad = np.empty(nf)
+        for f in range(nf):
+            v = free[f]
+            f_mid[f] = 0.5 * (lb[v] + ub[v])
+            f_rad[f] = _radius(lb[v], ub[v], f_mid[f])
+        for k in defined:
+            c, w, size = t0[k] + ec[k], er[k], 0.0
+            for f in range(nf):
+                c += T[k, f] * f_mid[f]
+                w += abs(T[k, f]) * f_rad[f]
+                size += abs(T[k, f]) * abs(f_mid[f])
+            error = _pad(abs(t0[k]) + abs(ec[k]) + size + w, nf + 3)
+            lb[k] = maxnum(lb[k], pred(c - w - error))
+            ub[k] = minnum(ub[k], succ(c + w + error))
+        for v in range(n):
+            if lb[v] > ub[v]:
+                empty[box] = True
+
+
+@numba.njit(cache=True)
+def _jacobi(lb, ub, mid, rad, T, t0, ec, er, A, b, free) -> bool:
+    """Narrow the free variables of one box with the preconditioned linear rows, each row
+    solved for each variable against the box before the sweep; True if proven empty."""
+    n, nf, R = len(lb), len(free), len(b)
+    M = np.zeros((R, nf))
+    c = b.copy()
+    e = np.zeros(R)
+    rows = np.abs(b)
+    spread = np.zeros(n)
+    for v in range(n):
+        for f in range(nf):
+            spread[v] += abs(T[v, f]) * (abs(mid[free[f]]) + rad[free[f]])
+    for r in range(R):
+        for v in range(n):
+            a = A[r, v]
+            if a != 0.0:
+                for f in range(nf):
+                    M[r, f] += a * T[v, f]
+                c[r] -= a * (t0[v] + ec[v])
+                rows[r] += abs(a) * (abs(t0[v]) + abs(ec[v]) + er[v] + spread[v])
+                e[r] += abs(a) * er[v]
+    g = c.copy()
+    m_rad = np.zeros(R)
+    for r in range(R):
+        for f in range(nf):
+            g[r] -= M[r, f] * mid[free[f]]
+            rows[r] += abs(M[r, f]) * abs(mid[free[f]])
+            m_rad[r] += abs(M[r, f]) * rad[free[f]]
+    # M (x_F - mid_F) = g - A delta (|delta| <= er) holds for the computed M, c, g up to
+    # their rounding errors, bounded through |A| (|T| (|mid_F| + rad_F)) and |M| |mid_F|.
+    for r in range(R):
+        e[r] += _pad(rows[r], n + nf + 4)
+    rad_f = np.empty(nf)
+    for f in range(nf):
+        rad_f[f] = rad[free[f]]
+    P = _preconditioner(M, rad_f)
+    G = _matmul(P, M)
+    d_lo = np.full(nf, -np.inf)
+    d_hi = np.full(nf, np.inf)
+    proven_empty = False
+    for i in range(R):
+        q_c = q_r = spill = 0.0
+        for r in range(R):
+            q_c += P[i, r] * g[r]
+            q_r += abs(P[i, r]) * e[r]
+            spill += abs(P[i, r]) * (e[r] + abs(g[r]) + m_rad[r])
+        q_r += _pad(spill, R + 2)
         # Row i: sum_j G_ij d_j in [q_c - q_r, q_c + q_r] with d_j = x_j - mid_j in [-rad_j, rad_j].
-        t = np.abs(G) * rad[:, None, F]
-        total = t.sum(axis=2)
+        total = 0.0
+        for f in range(nf):
+            total += abs(G[i, f]) * rad_f[f]
         bound = q_r + total
-        slack = up(bound[:, :, None] - t + pad(bound, nf + 3)[:, :, None])
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            usable = np.abs(G) > PIVOT_TOL
-            centre = q_c[:, :, None] / G
-            width = slack / np.abs(G)
-            c_lo, c_hi = widen(centre - width, centre + width, pad(np.abs(centre) + width, 3))
-            d_lo = np.fmax.reduce(np.where(usable, c_lo, -np.inf), axis=1)
-            d_hi = np.fmin.reduce(np.where(usable, c_hi, np.inf), axis=1)
-        lo, hi = lo.copy(), hi.copy()
-        lo[:, F], hi[:, F] = intersect(lo[:, F], hi[:, F], down(mid[:, F] + d_lo),
-                                       up(mid[:, F] + d_hi))
-        empty = np.any(np.abs(q_c) > up(bound + pad(bound, nf + 2)), axis=1)
-        return lo, hi, empty
+        if abs(q_c) > succ(bound + _pad(bound, nf + 2)):
+            proven_empty = True
+        pad_bound = _pad(bound, nf + 3)
+        for f in range(nf):
+            G_if = G[i, f]
+            if abs(G_if) > PIVOT_TOL:
+                slack = succ(bound - abs(G_if) * rad_f[f] + pad_bound)
+                centre = q_c / G_if
+                width = slack / abs(G_if)
+                error = _pad(abs(centre) + width, 3)
+                c_lo, c_hi = pred(centre - width - error), succ(centre + width + error)
+                if c_lo == c_lo:
+                    d_lo[f] = max(d_lo[f], c_lo)
+                if c_hi == c_hi:
+                    d_hi[f] = min(d_hi[f], c_hi)
+    for f in range(nf):
+        v = free[f]
+        lb[v] = maxnum(lb[v], pred(mid[v] + d_lo[f]))
+        ub[v] = minnum(ub[v], succ(mid[v] + d_hi[f]))
+    return proven_empty
+
+
+@numba.njit(cache=True)
+def _matmul(X, Y):
+    """``X Y`` summed in index order (BLAS would pick its own order)."""
+    out = np.zeros((X.shape[0], Y.shape[1]))
+    for r in range(X.shape[0]):
+        for k in range(X.shape[1]):
+            if X[r, k] != 0.0:
+                for c in range(Y.shape[1]):
+                    out[r, c] += X[r, k] * Y[k, c]
+    return out
+
+
+@numba.njit(cache=True)
+def _matvec(X, v):
+    """``X v`` summed in index order."""
+    out = np.zeros(X.shape[0])
+    for r in range(X.shape[0]):
+        for k in range(X.shape[1]):
+            out[r] += X[r, k] * v[k]
+    return out
+
+
+@numba.njit(cache=True)
+def _lift(x, order) -> None:
+    """Set every defined variable of a point from its definition, in place."""
+    for d in range(len(order)):
+        k, i, j = order[d, 0], order[d, 1], order[d, 2]
+        x[k] = x[i] * x[i] if j < 0 else x[i] * x[j]
+
+
+@numba.njit(cache=True)
+def _holds_solution(lo, hi, solved, A, b, order, free, iterations, tol) -> None:
+    """Newton from each box's middle (Gauss–Newton steps through the pseudo-inverse); flag the
+    boxes whose end point lies in the box (to ``tol``) and solves every equation to ``tol``."""
+    n, nf = lo.shape[1], len(free)
+    zero = np.zeros(n)
+    for box in range(lo.shape[0]):
+        x = 0.5 * (lo[box] + hi[box])
+        _lift(x, order)
+        scale = np.empty(nf)
+        for f in range(nf):
+            scale[f] = hi[box, free[f]] - lo[box, free[f]]
+        for _ in range(iterations):
+            T = _forms(x, zero, np.abs(x), order, 0, free)[0]
+            MD = _matmul(A, T) * scale.reshape(1, nf)
+            step = _matvec(np.linalg.pinv(MD), b - _matvec(A, x))
+            for f in range(nf):
+                x[free[f]] += scale[f] * step[f]
+            _lift(x, order)
+        residual = np.abs(b - _matvec(A, x))
+        inside = np.all((x >= lo[box] - tol) & (x <= hi[box] + tol))
+        solved[box] = inside and (len(b) == 0 or residual.max() < tol)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from solver.interval import TINY, gamma, pred, succ
+from solver.interval import TINY, gamma, maxnum, minnum, pred, succ
 from solver.system import ExpandedSystem
 
 
@@ -48,26 +48,6 @@ class Propagation:
                    self.row_pad[0], self.row_pad[1], self.squares, self.products,
                    self.max_rounds, self.ratio)
         return lo, hi, empty
-
-
-@numba.njit(cache=True)
-def _fmax(a: float, b: float) -> float:
-    """``max`` that ignores a NaN operand (NumPy's ``fmax``)."""
-    if b != b:
-        return a
-    if a != a:
-        return b
-    return max(a, b)
-
-
-@numba.njit(cache=True)
-def _fmin(a: float, b: float) -> float:
-    """``min`` that ignores a NaN operand (NumPy's ``fmin``)."""
-    if b != b:
-        return a
-    if a != a:
-        return b
-    return min(a, b)
 
 
 @numba.njit(cache=True)
@@ -128,11 +108,11 @@ def _linear(lb, ub, row_start, row_end, cols, vals, b, pad_rel, pad_abs, c_lo, c
             if u != u or v != v:
                 continue  # an inf - inf somewhere: no candidate
             j = cols[t]
-            c_lo[j] = _fmax(c_lo[j], pred(min(u, v)))
-            c_hi[j] = _fmin(c_hi[j], succ(max(u, v)))
+            c_lo[j] = maxnum(c_lo[j], pred(min(u, v)))
+            c_hi[j] = minnum(c_hi[j], succ(max(u, v)))
     for j in range(len(lb)):
-        lb[j] = _fmax(lb[j], c_lo[j])
-        ub[j] = _fmin(ub[j], c_hi[j])
+        lb[j] = maxnum(lb[j], c_lo[j])
+        ub[j] = minnum(ub[j], c_hi[j])
 
 
 @numba.njit(cache=True)
@@ -143,8 +123,8 @@ def _squares(lb, ub, squares) -> None:
         a, c = lb[i], ub[i]
         sq_lo = a * a if a > 0.0 else (c * c if c < 0.0 else 0.0)
         sq_hi = max(a * a, c * c)
-        lb[k] = _fmax(lb[k], max(pred(sq_lo), 0.0))
-        ub[k] = _fmin(ub[k], succ(sq_hi))
+        lb[k] = maxnum(lb[k], max(pred(sq_lo), 0.0))
+        ub[k] = minnum(ub[k], succ(sq_hi))
         r_hi = succ(np.sqrt(max(ub[k], 0.0)))
         r_lo = max(pred(np.sqrt(max(lb[k], 0.0))), 0.0)
         a = max(a, -r_hi)
@@ -163,7 +143,7 @@ def _products(lb, ub, products, c_lo, c_hi) -> None:
     for p in range(len(products)):
         k, i, j = products[p, 0], products[p, 1], products[p, 2]
         p_lo, p_hi = _mul(lb[i], ub[i], lb[j], ub[j])
-        lb[k], ub[k] = _fmax(lb[k], p_lo), _fmin(ub[k], p_hi)
+        lb[k], ub[k] = maxnum(lb[k], p_lo), minnum(ub[k], p_hi)
     c_lo[:] = -np.inf
     c_hi[:] = np.inf
     for p in range(len(products)):
@@ -172,8 +152,8 @@ def _products(lb, ub, products, c_lo, c_hi) -> None:
             d_lo, d_hi = lb[den], ub[den]
             if d_lo > 0.0 or d_hi < 0.0:
                 q_lo, q_hi = _mul(lb[k], ub[k], pred(1.0 / d_hi), succ(1.0 / d_lo))
-                c_lo[target] = _fmax(c_lo[target], q_lo)
-                c_hi[target] = _fmin(c_hi[target], q_hi)
+                c_lo[target] = maxnum(c_lo[target], q_lo)
+                c_hi[target] = minnum(c_hi[target], q_hi)
     for v in range(len(lb)):
-        lb[v] = _fmax(lb[v], c_lo[v])
-        ub[v] = _fmin(ub[v], c_hi[v])
+        lb[v] = maxnum(lb[v], c_lo[v])
+        ub[v] = minnum(ub[v], c_hi[v])
