@@ -5,6 +5,8 @@ FROM python:3.11.7-slim-bookworm
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1
 WORKDIR /app
 COPY pyproject.toml README.md constraints.txt ./
+COPY singmap singmap
+COPY jobs jobs
 COPY solver solver
 COPY service service
 COPY worker worker

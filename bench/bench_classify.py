@@ -3,7 +3,7 @@
     python bench/bench_classify.py --sigma 0.1 --processes 1 [--mechanism M.json] [-o result.json]
     python bench/bench_classify.py --sigma 0.05 --sample 1500 3000 --runs 5
 
-Runs ``solver.pipeline.classify`` exactly as ``singmap classify`` does.  CPU seconds are those
+Runs ``jobs.pipeline.classify`` exactly as ``singmap classify`` does.  CPU seconds are those
 of this process and its worker processes (each phase's own counter for the split between
 solving and classifying); wall seconds are the phase's elapsed time.
 
@@ -23,11 +23,12 @@ from pathlib import Path
 
 from bench_paver import commit
 
+from jobs.pipeline import classify
 from solver.classify import CHEAP_METHODS, Classifier
 from solver.io import records_from_boxes, write_document
 from solver.model import FORWARD, INVERSE, Model, build_system, compile_mechanism, load_mechanism
 from solver.paver import Limits, solve_paver
-from solver.pipeline import classify, classify_records
+from solver.run import classify_records
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "planar_2dof.json"
 

@@ -25,7 +25,7 @@ from bench_paver import commit
 import solver.witness
 from solver.classify import Classifier
 from solver.model import Model, compile_mechanism, load_mechanism
-from solver.pipeline import classify_records
+from solver.run import classify_records
 
 CALLS_PER_ROUND = 200
 

@@ -4,7 +4,7 @@
 
 Starts a private redis-server, ``singmap serve`` (uvicorn) and a pool of K workers per run,
 submits the mechanism with ``submit --wait`` and times it up to the written result.json; and
-times ``solver.pipeline.classify`` with K processes on the same input, up to its written
+times ``jobs.pipeline.classify`` with K processes on the same input, up to its written
 result.json (what ``singmap classify -o`` does). With ``--repeat R`` the whole round (every K,
 service and CLI) runs R times; odd rounds run the service first, even rounds the CLI first
 (``--cli-first`` swaps them), so a steady drift of the host's speed favours neither. Before
@@ -34,9 +34,9 @@ from pathlib import Path
 
 import httpx
 
-from service.cli_commands import submit
-from service.config import Settings
-from solver import pipeline
+from jobs import pipeline
+from jobs.config import Settings
+from singmap.commands import submit
 from solver.io import write_document
 from solver.model import compile_mechanism, load_mechanism
 
@@ -89,11 +89,11 @@ def service(processes: int, workdir: Path) -> Iterator[tuple[str, list[int]]]:
     procs = [spawn(["redis-server", "--port", str(redis_port), "--bind", "127.0.0.1",
                     "--save", "", "--appendonly", "no", "--dir", str(workdir)], env)]
     try:
-        code = f"from service.cli_commands import serve; serve('127.0.0.1', {api_port})"
+        code = f"from singmap.commands import serve; serve('127.0.0.1', {api_port})"
         procs.append(spawn([sys.executable, "-c", code], env))
         url = f"http://127.0.0.1:{api_port}"
         wait_for(f"{url}/healthz")
-        code = f"from service.cli_commands import run_workers; run_workers({processes})"
+        code = f"from singmap.commands import run_workers; run_workers({processes})"
         procs.append(spawn([sys.executable, "-c", code], env))
         yield url, [proc.pid for proc in procs]
     finally:

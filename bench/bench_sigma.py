@@ -3,7 +3,7 @@
     python bench/bench_sigma.py examples/planar_2dof.json --sigmas 0.5 0.3 0.2 0.1 0.05
     python bench/bench_sigma.py examples/3rpr.json --sigmas 0.5 0.3 --timeout 1800
 
-Each run is a fresh process (`python -m solver.cli classify MECH --sigma S --processes 1`); its
+Each run is a fresh process (`python -m singmap classify MECH --sigma S --processes 1`); its
 CPU seconds and peak resident memory come from the operating system's accounting of that process
 (``os.wait4``), the solve/classify split and the box count from the result it writes.  A run
 past ``--timeout`` seconds is killed and reported as such.
@@ -29,7 +29,7 @@ def run(mechanism: Path, sigma: float, timeout: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "result.json"
         proc = subprocess.Popen(
-            [sys.executable, "-m", "solver.cli", "classify", str(mechanism), "--sigma",
+            [sys.executable, "-m", "singmap", "classify", str(mechanism), "--sigma",
              str(sigma), "--processes", "1", "-o", str(out)],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         timer = threading.Timer(timeout, lambda: os.kill(proc.pid, signal.SIGKILL))

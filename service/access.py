@@ -8,7 +8,7 @@ import logging
 import re
 import time
 
-from service.config import Settings
+from jobs.config import Settings
 
 log = logging.getLogger("singmap.api")
 JOB_PATH = re.compile(r"/v1/jobs/([^/?]+)")

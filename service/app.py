@@ -18,23 +18,24 @@ from fastapi.responses import HTMLResponse, JSONResponse, StreamingResponse
 from fastapi_offline import FastAPIOffline
 from redis.exceptions import RedisError
 
+from jobs.config import Settings
+from jobs.keys import JOB_ID, new_job_id
+from jobs.records import class_key
+from jobs.schema import TERMINAL
+from jobs.store import JobStore, connect
 from service.access import RequestLog, configure_logging
-from service.config import Settings
 from service.errors import answers, mechanism_invalid, validation_failed
-from service.keys import JOB_ID, new_job_id
 from service.limits import bounded
 from service.metrics import add_metrics
 from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
 from service.pages import index_page, job_page
 from service.security import BodyLimit, require_token
-from service.store import TERMINAL, JobStore, connect
 from service.views import WITH_BOXES, job_info, result_stream
 from solver.classes import TYPES, as_class
 from solver.export import csv_lines
 from solver.model import MechanismError
 from worker.context import build_context
 from worker.prepave import initial_tasks
-from worker.records import class_key
 
 router = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
 

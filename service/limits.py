@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi.exceptions import RequestValidationError
 
-from service.config import Settings, env_name
+from jobs.config import Settings, env_name
 from service.models import JobOptions
 
 BOUNDED = ("max_seconds", "max_boxes")

@@ -1,6 +1,6 @@
 """Prometheus metrics of the service (``GET /metrics``), read from Redis at each scrape, so
 they cover every worker: jobs by status, tasks queued and running, boxes processed, task
-durations (recorded by each commit, JobStore.commit)."""
+durations (recorded by each commit, jobs.store.JobStore.commit)."""
 
 from __future__ import annotations
 
@@ -12,27 +12,15 @@ from fastapi import Depends, FastAPI, Response
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from prometheus_client.core import GaugeMetricFamily, HistogramMetricFamily, Metric
 from prometheus_client.registry import Collector
-from redis.client import Pipeline
 
-from service.keys import TASK_SECONDS, JobKeys
+from jobs.histogram import BUCKETS
+from jobs.keys import TASK_SECONDS, JobKeys
 from service.security import require_token
 
 if TYPE_CHECKING:
-    from service.store import JobStore
+    from jobs.store import JobStore
 
-BUCKETS = (0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 300.0)
 STATUSES = ("queued", "running", "done", "failed", "cancelled", "truncated")
-
-
-def bucket(seconds: float) -> str:
-    """The histogram bucket (its upper bound as text, ``+Inf`` past the last) of a duration."""
-    return next((f"{le:g}" for le in BUCKETS if seconds <= le), "+Inf")
-
-
-def observe_task(pipe: Pipeline, seconds: float) -> None:
-    """Count a task's run time in the shared histogram, in ``pipe``'s transaction."""
-    pipe.hincrby(TASK_SECONDS, bucket(seconds), 1)
-    pipe.hincrbyfloat(TASK_SECONDS, "sum", seconds)
 
 
 class StoreCollector(Collector):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import html
 import json
 
+from jobs.store import JobStore
 from service.models import JobInfo
-from service.store import JobStore
 from service.views import WITH_BOXES, presented_records, result_header
 from solver.viewer import page
 

@@ -7,12 +7,13 @@ import time
 from collections.abc import Iterator
 from functools import lru_cache
 
+from jobs.records import summary_of_tally
+from jobs.schema import TERMINAL
+from jobs.store import JobStore
 from service.models import JobInfo, JobOptions, Progress
-from service.store import TERMINAL, JobStore
 from solver.io import iter_document, presented_text, result_document
 from solver.model import Model, compile_mechanism, load_mechanism
 from solver.report import finds_configuration, warnings_of
-from worker.records import summary_of_tally
 
 STREAM_CHUNK = 1 << 20
 WITH_BOXES = ("done", "truncated")

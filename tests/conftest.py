@@ -71,7 +71,7 @@ def fleet_factory(tmp_path: Path) -> Iterator:
 @pytest.fixture
 def service_settings(redis_url: str):
     """Service settings for tests on an emptied database: short slices and leases, small fan-out."""
-    from service.config import Settings
+    from jobs.config import Settings
 
     Redis.from_url(redis_url).flushdb()
     return Settings(redis_url=redis_url, task_seconds=0.3, lease_seconds=1.5, prepave_boxes=8,

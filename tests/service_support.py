@@ -14,7 +14,7 @@ import pytest
 from redis import Redis
 from redis.exceptions import ConnectionError as RedisConnectionError
 
-from solver import pipeline
+from jobs import pipeline
 from solver.model import compile_mechanism, load_mechanism
 
 ROOT = Path(__file__).resolve().parent.parent

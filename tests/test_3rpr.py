@@ -12,9 +12,9 @@ import numpy as np
 from scipy.optimize import brentq
 from test_model_compile import example
 
+from jobs.pipeline import solve
 from solver.model import FORWARD, INVERSE, build_system
 from solver.paver import solve_paver
-from solver.pipeline import solve
 from solver.witness import witness
 
 BASE = np.array([[0.0, 0.0], [1.5, 0.0], [0.4, 1.2]])

@@ -16,7 +16,7 @@ from matplotlib.image import imread
 from result_support import RI_IO, RO_II, fourbar_result_file, record
 from service_support import mechanism, wait_until
 
-from solver.cli import main
+from singmap.cli import main
 
 pytestmark = pytest.mark.browser
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"

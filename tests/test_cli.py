@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from solver.cli import main
+from singmap.cli import main
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 VIVIANI = EXAMPLES / "viviani.json"
@@ -144,7 +144,7 @@ def test_plot_rejects_a_file_that_is_not_a_result(capsys, tmp_path):
 
 def test_the_cli_loads_without_the_service():
     code = (
-        "import sys, solver.cli; "
+        "import sys, singmap.cli; "
         "print(sorted({m.split('.')[0] for m in sys.modules} & {'service', 'fastapi', 'rq'}))"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from service_support import ROOT
 
-from solver.cli import main
+from singmap.cli import main
 from solver.export import variable_names
 
 

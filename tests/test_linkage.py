@@ -12,9 +12,9 @@ import pytest
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
-from solver import pipeline
+from jobs import pipeline
+from singmap.cli import main
 from solver.classify import Classifier
-from solver.cli import main
 from solver.model import MechanismError, compile_mechanism, load_mechanism
 
 EXAMPLES = Path(__file__).parent.parent / "examples"

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from jobs.pipeline import classify
 from solver.model import Model, compile_mechanism, load_mechanism
-from solver.pipeline import classify
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "planar_2dof.json"
 FOLD = [pi - 0.03, pi]

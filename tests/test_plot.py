@@ -11,8 +11,8 @@ from matplotlib.image import imread
 from result_support import RI_IO, RI_RO_IIM, RO_II, fourbar_result_file, record
 from service_support import ROOT
 
+from singmap.cli import main
 from solver.classes import CLASSES
-from solver.cli import main
 from solver.palette import CLASS_COLOURS, NONE_LEFT, SEVERAL
 
 

@@ -11,7 +11,7 @@ import pytest
 from service_support import ROOT, free_port, mechanism
 
 import solver
-from solver.cli import main
+from singmap.cli import main
 from solver.legend import TYPE_MEANINGS
 from solver.report import exit_status, warnings_of
 
@@ -169,7 +169,7 @@ def test_a_result_of_the_old_format_is_named_as_such(capsys, tmp_path):
 def test_worker_without_redis_is_one_error_line(tmp_path):
     env = {"REDIS_URL": f"redis://127.0.0.1:{free_port()}/0", "PATH": "/usr/bin:/bin",
            "PYTHONPATH": str(ROOT)}
-    run = subprocess.run([sys.executable, "-m", "solver.cli", "worker", "--processes", "1"],
+    run = subprocess.run([sys.executable, "-m", "singmap", "worker", "--processes", "1"],
                          capture_output=True, text=True, env=env, timeout=60)
     assert run.returncode == 2
     [line] = run.stderr.strip().splitlines()

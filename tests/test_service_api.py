@@ -8,8 +8,8 @@ import pytest
 from fastapi.testclient import TestClient
 from service_support import free_port, mechanism, submit
 
+from jobs.schema import BoxRecord, Outcome
 from service.app import create_app
-from service.store import BoxRecord, Outcome
 from service.views import joined, status_of
 
 

@@ -14,8 +14,8 @@ import httpx
 import pytest
 from service_support import ROOT, box_set, free_port, mechanism
 
-from service.cli_commands import ServiceError, submit
-from solver import pipeline
+from jobs import pipeline
+from singmap.commands import ServiceError, submit
 from solver.model import compile_mechanism, load_mechanism
 
 
@@ -30,8 +30,8 @@ def stack(service_settings, tmp_path):
     """URL of a uvicorn API with a two-process worker pool; all stopped at teardown."""
     env = {**os.environ, **service_settings.to_env(), "SINGMAP_API_TOKEN": "tok"}
     port = free_port()
-    api = start(f"from service.cli_commands import serve; serve('127.0.0.1', {port})", env)
-    pool = start("from service.cli_commands import run_workers; run_workers(2)", env)
+    api = start(f"from singmap.commands import serve; serve('127.0.0.1', {port})", env)
+    pool = start("from singmap.commands import run_workers; run_workers(2)", env)
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 30

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from service.config import Settings, SettingsError
+from jobs.config import Settings, SettingsError
 
 
 @pytest.mark.parametrize(("name", "value", "rule"), [

@@ -8,8 +8,8 @@ import time
 
 from service_support import all_boxes, box_set, mechanism, solved_records, submit, wait_until
 
-from service.keys import JobKeys
-from service.versions import differences, versions
+from jobs.keys import JobKeys
+from jobs.versions import differences, versions
 
 REFUSAL = "not running its tasks here"
 

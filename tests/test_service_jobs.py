@@ -7,7 +7,7 @@ import io
 
 from service_support import all_boxes, box_set, comparable, mechanism, submit, wait_until
 
-from solver import pipeline
+from jobs import pipeline
 from solver.export import csv_lines
 from solver.model import compile_mechanism, load_mechanism
 from solver.paver import Limits

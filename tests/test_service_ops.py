@@ -11,8 +11,8 @@ import time
 import pytest
 from service_support import mechanism, submit
 
+from jobs.schema import Outcome
 from service.access import exposure_warning
-from service.store import Outcome
 
 
 def check(env: dict[str, str]) -> subprocess.CompletedProcess:

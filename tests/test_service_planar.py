@@ -11,7 +11,7 @@ from __future__ import annotations
 from service_support import box_set, submit, wait_until
 from test_solve_planar import INPUT_WINDOW, windowed_mechanism
 
-from solver import pipeline
+from jobs import pipeline
 from solver.model import compile_mechanism, load_mechanism
 
 SIGMA = 0.5

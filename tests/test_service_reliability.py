@@ -13,8 +13,8 @@ from rq.job import Job
 from rq.registry import StartedJobRegistry
 from service_support import all_boxes, box_set, mechanism, solved_records, submit, wait_until
 
-from service.store import BoxRecord, Outcome, Task
-from worker.enqueue import enqueue_tasks
+from jobs.enqueue import enqueue_tasks
+from jobs.schema import BoxRecord, Outcome, Task
 from worker.lease import Reaper
 
 

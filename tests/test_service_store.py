@@ -11,8 +11,9 @@ from redis import Redis
 from rq.job import Job
 from service_support import mechanism, submit
 
-from service.keys import ACTIVE, JOBS, JobKeys, new_job_id
-from service.store import BoxRecord, JobStore, Outcome, Task
+from jobs.keys import ACTIVE, JOBS, JobKeys, new_job_id
+from jobs.schema import BoxRecord, Outcome, Task
+from jobs.store import JobStore
 
 TASK = "inverse.0"
 

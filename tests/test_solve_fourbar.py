@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from jobs.pipeline import solve
 from solver.io import boxes_containing, q_bounds
 from solver.model import Model, compile_mechanism, load_mechanism
-from solver.pipeline import solve
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "fourbar.json"
 CRANK = 1.0

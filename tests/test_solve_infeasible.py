@@ -2,8 +2,8 @@
 
 import pytest
 
+from jobs.pipeline import solve
 from solver.model import compile_mechanism, load_mechanism
-from solver.pipeline import solve
 
 INFEASIBLE = {
     "circle outside its box": {

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
+from jobs.pipeline import solve
 from solver.io import boxes_containing
 from solver.model import Model, compile_mechanism, load_mechanism
-from solver.pipeline import solve
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "planar_2dof.json"
 TOL = 1e-7

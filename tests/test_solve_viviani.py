@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from jobs.pipeline import solve
 from solver.io import boxes_containing, q_bounds
 from solver.model import Model, compile_mechanism, load_mechanism
-from solver.pipeline import solve
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "viviani.json"
 SIGMA = 0.05

@@ -8,9 +8,9 @@ import time
 import pytest
 from service_support import mechanism, submit
 
-from service.keys import JobKeys
-from service.store import Outcome
-from solver import pipeline
+from jobs import pipeline
+from jobs.keys import JobKeys
+from jobs.schema import Outcome
 from worker.context import build_context
 from worker.lease import Lease
 from worker.solve import CLASSIFY_BATCH, classified, stop_check

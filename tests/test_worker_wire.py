@@ -10,10 +10,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from service.wire import decode_boxes, encode_boxes
+from jobs.records import box_key, rank, summary_of_tally, tally
+from jobs.split import split_work
+from jobs.wire import decode_boxes, encode_boxes
 from solver.io import record_key, summary
-from worker.records import box_key, rank, summary_of_tally, tally
-from worker.split import split_work
 
 N_X = 5
 

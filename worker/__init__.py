@@ -1,1 +1,1 @@
-"""singmap's RQ workers: task functions, leases and re-queueing, result writing."""
+"""singmap's RQ workers: the task functions, leases and re-queueing, and the worker entry point."""

@@ -10,7 +10,7 @@ from functools import cached_property
 from solver.classify import Classifier
 from solver.model import Model, build_system, compile_mechanism, load_mechanism
 from solver.paver import Paver, solve_paver
-from solver.pipeline import SPECS, SYSTEMS
+from solver.run import SPECS, SYSTEMS
 
 SOURCES = SYSTEMS["singular"]
 CACHE_SIZE = 4

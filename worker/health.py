@@ -9,7 +9,7 @@ from redis import Redis
 from redis.exceptions import RedisError
 from rq import Queue, SimpleWorker
 
-from service.config import Settings
+from jobs.config import Settings
 
 TIMEOUT_SECONDS = 3.0
 

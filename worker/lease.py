@@ -17,8 +17,8 @@ from redis import Redis
 from redis.exceptions import RedisError
 from rq.job import Job
 
-from service.store import JobStore
-from worker.enqueue import TASK_FUNCTION
+from jobs.enqueue import TASK_FUNCTION
+from jobs.store import JobStore
 
 log = logging.getLogger(__name__)
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from service.config import Settings
-from service.store import Task
+from jobs.config import Settings
+from jobs.schema import Task
+from jobs.split import deal_budget, split_work
 from solver.paver import Limits
 from worker.context import JobContext
-from worker.split import deal_budget, split_work
 
 
 def initial_tasks(context: JobContext, settings: Settings,

@@ -7,16 +7,16 @@ from collections.abc import Callable
 
 import numpy as np
 
-from service.config import Settings
-from service.store import Outcome
-from service.wire import decode_boxes
+from jobs.config import Settings
+from jobs.records import stored
+from jobs.schema import Outcome
+from jobs.split import deal_budget, split_work
+from jobs.wire import decode_boxes
 from solver.io import records_from_boxes
 from solver.paver import Limits
-from solver.pipeline import classify_records, refine_record
+from solver.run import classify_records, refine_record
 from worker.context import JobContext
 from worker.lease import Lease
-from worker.records import stored
-from worker.split import deal_budget, split_work
 
 CLASSIFY_BATCH = 16  # records classified between two stop checks (without a refine floor)
 
@@ -75,7 +75,7 @@ def stop_check(lease: Lease, job: dict[str, str]) -> Callable[[], bool]:
 
 def classified(context: JobContext, records: list[dict], refine_floor: str | None,
                stop: Callable[[], bool]) -> tuple[list[dict], int]:
-    """Records classified as by ``singmap classify [--refine-floor F]`` (solver.pipeline),
+    """Records classified as by ``singmap classify [--refine-floor F]`` (jobs.pipeline),
     ``CLASSIFY_BATCH`` at a time (one at a time with a floor) until ``stop()``; the classified
     records and how many of ``records`` they cover."""
     floor = None if refine_floor is None else float(refine_floor)

@@ -1,4 +1,4 @@
-"""RQ job functions (enqueued by dotted path from worker.enqueue)."""
+"""RQ job functions (enqueued by dotted path from jobs.enqueue)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ from rq import get_current_job
 from rq.exceptions import AbandonedJobError
 from rq.job import Job
 
-from service.config import Settings
-from service.store import TERMINAL, JobStore, Outcome, connect
-from service.versions import differences
+from jobs.config import Settings
+from jobs.schema import TERMINAL, Outcome
+from jobs.store import JobStore, connect
+from jobs.versions import differences
 from worker.context import context_for
 from worker.lease import Lease
 from worker.solve import execute

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from service.store import Task
+from jobs.schema import Task
 
 
 def chunks(items: np.ndarray, parts: int) -> list[np.ndarray]:

@@ -1,4 +1,4 @@
-"""Access to the Redis job store: jobs, tasks, leases, box records (key names in service.keys)."""
+"""Access to the Redis job store: jobs, tasks, leases, box records (key names in jobs.keys)."""
 
 from __future__ import annotations
 
@@ -6,72 +6,18 @@ import json
 import time
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 
-import numpy as np
 from redis import Redis, WatchError
 from rq import Queue
 from rq.job import Job
 
-from service import scripts
-from service.config import Settings
-from service.keys import ACTIVE, JOBS, JobKeys
-from service.metrics import observe_task
-from service.versions import encoded
-from service.wire import encode_boxes
-from worker.enqueue import enqueue_tasks
-
-TERMINAL = ("done", "failed", "cancelled", "truncated")
-
-
-@dataclass(frozen=True)
-class Task:
-    """A unit of work: boxes of one system to pave (processing at most ``budget`` boxes), and
-    solution boxes to classify."""
-
-    task_id: str
-    system: str
-    boxes: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
-    solutions: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
-    budget: int = 0
-
-    def fields(self) -> dict[str, str | int]:
-        """The task's hash fields when it is registered."""
-        return {
-            "system": self.system,
-            "boxes": encode_boxes(self.boxes),
-            "solutions": encode_boxes(self.solutions),
-            "budget": self.budget,
-            "state": "queued",
-            "runs": 0,
-        }
-
-
-@dataclass(frozen=True)
-class BoxRecord:
-    """One stored box: its key (the stable order), its JSON record, its index values, its place
-    in the result's order and the summary counters it adds to (worker.records)."""
-
-    key: str
-    record: str
-    indexes: tuple[tuple[str, str], ...]
-    rank: str
-    tally: tuple[str, ...]
-
-
-@dataclass
-class Outcome:
-    """What a task run produced: its box records, the tasks it leaves, and counters; ``cut``
-    when it stopped before classifying all its boxes (the job then ends truncated); ``seconds``
-    its run time."""
-
-    records: list[BoxRecord] = field(default_factory=list)
-    children: list[Task] = field(default_factory=list)
-    found: int = 0
-    classified: int = 0
-    processed: int = 0
-    cut: bool = False
-    seconds: float = 0.0
+from jobs import scripts
+from jobs.config import Settings
+from jobs.enqueue import enqueue_tasks
+from jobs.histogram import observe_task
+from jobs.keys import ACTIVE, JOBS, JobKeys
+from jobs.schema import Outcome, Task
+from jobs.versions import encoded
 
 
 def kept_children(children: list[Task], status: str | None,
@@ -106,7 +52,7 @@ class JobStore:
     def create(self, job_id: str, fields: dict[str, str | int | float], tasks: list[Task]) -> str:
         """Register a job and its first tasks and enqueue them, in one transaction; returns the
         job's status (``done`` at once when the pre-pave left no task).  The job records this
-        process's library versions (service.versions): only matching workers run its tasks."""
+        process's library versions (jobs.versions): only matching workers run its tasks."""
         keys = JobKeys(job_id)
         now = time.time()
         expire_at = int(now + self.settings.job_ttl)
@@ -356,7 +302,7 @@ class JobStore:
         return list(zip(box_keys, records, strict=True)), (box_keys[-1] if more else None)
 
     def tally(self, job_id: str) -> dict[str, str]:
-        """The job's summary counters (worker.records.tally)."""
+        """The job's summary counters (jobs.records.tally)."""
         return self.redis.hgetall(JobKeys(job_id).tally)
 
     def save_summary(self, job_id: str, summary: str) -> None:

@@ -7,7 +7,7 @@ from collections.abc import Iterable
 from redis.client import Pipeline
 from rq import Callback, Queue, Retry
 
-from service.config import Settings
+from jobs.config import Settings
 
 TASK_FUNCTION = "worker.tasks.run_task"
 FAILURE_CALLBACK = "worker.tasks.task_failed"

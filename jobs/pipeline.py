@@ -19,67 +19,19 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from solver.classify import CHEAP_METHODS, BoxClass, Classifier
-from solver.io import (
-    coordinate_ranges,
-    q_bounds,
-    records_from_boxes,
-    result_document,
-    sort_records,
-)
-from solver.model import (
-    CONFIG,
-    FORWARD,
-    INVERSE,
-    Model,
-    build_system,
-    compile_mechanism,
-    load_mechanism,
-)
+from solver.classify import CHEAP_METHODS, Classifier
+from solver.io import records_from_boxes, result_document, sort_records
+from solver.model import Model, build_system, compile_mechanism, load_mechanism
 from solver.paver import Limits, solve_paver
 from solver.progress import Progress
+from solver.run import SPECS, SYSTEMS, classify_records, refine_record
 from solver.system import ExpandedSystem
 
-SPECS = {"config": CONFIG, "forward": FORWARD, "inverse": INVERSE}
-SYSTEMS = {
-    "config": ("config",),
-    "forward": ("forward",),
-    "inverse": ("inverse",),
-    "singular": ("forward", "inverse"),
-}
 PREPAVE_BOXES = 16
 SLICE_SECONDS = 2.0
 TASKS_PER_PROCESS = 2
 
 _worker: dict = {}
-
-
-def classify_records(classifier: Classifier, model: Model, records: list[dict]) -> list[dict]:
-    """The records with the classifications of their boxes: tests, candidates, confirmed,
-    witnesses (classified together, each exactly as it would be alone)."""
-    results = classifier.classify_many([q_bounds(model, r) for r in records])
-    return [_classified(r, c) for r, c in zip(records, results, strict=True)]
-
-
-def refine_record(classifier: Classifier, model: Model, record: dict, floor: float) -> list[dict]:
-    """Classified records of the box, ambiguous parts bisected down to width ``floor``."""
-    leaves = classifier.refine(*q_bounds(model, record), floor)
-    return [
-        _classified({**record, **coordinate_ranges(model, q_lo, q_hi)}, result)
-        for q_lo, q_hi, result in leaves
-    ]
-
-
-def _classified(record: dict, result: BoxClass) -> dict:
-    """A record with a box classification added."""
-    return {
-        **record,
-        "tests": dict(result.tests),
-        "candidates": [list(c) for c in result.candidates],
-        "confirmed": [list(c) for c in result.confirmed],
-        "witnesses": result.witnesses,
-        "stats": result.stats,
-    }
 
 
 def solve(

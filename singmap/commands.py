@@ -1,4 +1,4 @@
-"""What ``singmap serve``, ``singmap worker`` and ``singmap submit`` do (solver.cli parses)."""
+"""What ``singmap serve``, ``singmap worker`` and ``singmap submit`` do (singmap.cli parses)."""
 
 from __future__ import annotations
 
@@ -30,8 +30,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000) -> None:
     it listens beyond loopback without a token."""
     import uvicorn
 
+    from jobs.config import Settings
     from service.access import configure_logging, exposure_warning, log
-    from service.config import Settings
 
     warning = exposure_warning(host, Settings.from_env())
     if warning:

@@ -52,13 +52,13 @@ class JobKeys:
 
     @property
     def result_order(self) -> str:
-        """Sorted set (all scores 0): ``<rank> <box key>`` per box (worker.records.rank), whose
+        """Sorted set (all scores 0): ``<rank> <box key>`` per box (jobs.records.rank), whose
         lexicographic order is the CLI's order (solver.io.record_key)."""
         return f"{self.prefix}:ranked"
 
     @property
     def tally(self) -> str:
-        """Hash: summary counter (worker.records.tally) -> boxes counted."""
+        """Hash: summary counter (jobs.records.tally) -> boxes counted."""
         return f"{self.prefix}:tally"
 
     def task(self, task_id: str) -> str:

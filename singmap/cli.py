@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
-from solver import __version__
+from singmap import __version__
 from solver.io import ResultError
 from solver.model import MechanismError, Model, compile_mechanism, load_mechanism
 from solver.paver import Limits
@@ -200,7 +200,8 @@ def _configuration(model: Model, args: argparse.Namespace, started: float) -> bo
 
 def _run_solve(args: argparse.Namespace) -> int:
     """``singmap solve``: write the solution boxes of a system."""
-    from solver import io, pipeline
+    from jobs import pipeline
+    from solver import io
 
     started = time.monotonic()
     check_output(args.output)
@@ -221,7 +222,8 @@ def _run_solve(args: argparse.Namespace) -> int:
 
 def _run_classify(args: argparse.Namespace) -> int:
     """``singmap classify``: write the classified singularity boxes."""
-    from solver import io, pipeline
+    from jobs import pipeline
+    from solver import io
 
     started = time.monotonic()
     check_output(args.output)
@@ -342,14 +344,14 @@ def _write_text(path: Path, text: str) -> None:
 
 def _run_serve(args: argparse.Namespace) -> None:
     """``singmap serve``: start the API."""
-    from service.cli_commands import serve
+    from singmap.commands import serve
 
     serve(args.host, args.port)
 
 
 def _run_worker(args: argparse.Namespace) -> int:
     """``singmap worker``: run RQ worker processes against ``REDIS_URL``; their exit status."""
-    from service.cli_commands import run_workers
+    from singmap.commands import run_workers
 
     return run_workers(args.processes, os.environ.get("REDIS_URL", DEFAULT_REDIS_URL))
 
@@ -357,7 +359,7 @@ def _run_worker(args: argparse.Namespace) -> int:
 def _run_submit(args: argparse.Namespace) -> int:
     """``singmap submit``: post a mechanism to a service, optionally wait for the result; the
     exit status of the job's result with ``--wait``."""
-    from service.cli_commands import submit
+    from singmap.commands import submit
 
     load_mechanism(args.mechanism)  # report a bad file here, before any network traffic
     if args.wait:
@@ -395,7 +397,3 @@ def main(argv: list[str] | None = None) -> int:
         print("singmap: interrupted", file=sys.stderr)
         return 130
     return status or 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

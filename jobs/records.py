@@ -11,7 +11,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from service.store import BoxRecord
+from jobs.schema import BoxRecord
 from solver.io import record_key, summary_of_counts
 from solver.model import Model
 
