@@ -5,6 +5,8 @@ from __future__ import annotations
 from pydantic import AliasChoices, Field, ValidationError
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from jobs.frontier import DEFAULT, Policy
+
 NAMES = {"redis_url": "REDIS_URL", "api_token": "SINGMAP_API_TOKEN"}
 
 
@@ -43,15 +45,18 @@ class Settings(BaseSettings):
                                   validation_alias=AliasChoices("api_token", "SINGMAP_API_TOKEN"))
     queue: str = Field("singmap", pattern=r"^[A-Za-z0-9_.-]+$")
     job_ttl: int = count(7 * 24 * 3600, 60, "Seconds a job's keys live after submission.")
-    task_seconds: float = seconds(5.0, "Time slice of a task's paving.")
+    task_seconds: float = seconds(DEFAULT.slice_seconds, "Time slice of a task's paving.")
     lease_seconds: float = seconds(30.0, "A task whose worker stops beating this long is re-run.")
     job_timeout: int = count(3600, 1, "RQ job_timeout of a task.")
     task_retries: int = count(2, 0, "RQ retries of a task that raised.")
     max_body_bytes: int = count(1 << 20, 1024, "Larger request bodies get 413.")
-    prepave_boxes: int = count(16, 1, "Boxes the API pre-paves per system.")
-    prepave_seconds: float = seconds(1.0, "Seconds the API pre-paves per system at most.")
-    initial_tasks: int = count(16, 1, "Tasks the pre-paved frontier of a system is dealt into.")
-    fanout: int = count(4, 1, "Tasks a re-queued frontier is dealt into.")
+    prepave_boxes: int = count(DEFAULT.prepave_boxes, 1,
+                               "Boxes a job's first task pre-paves per system.")
+    prepave_seconds: float = seconds(DEFAULT.prepave_seconds,
+                                     "Seconds a job's first task pre-paves per system at most.")
+    initial_tasks: int = count(DEFAULT.initial_tasks, 1,
+                               "Tasks the pre-paved frontier of a system is dealt into.")
+    fanout: int = count(DEFAULT.fanout, 1, "Tasks a re-queued frontier is dealt into.")
     classify_boxes: int = count(256, 1, "Solution boxes a task classifies itself.")
     max_seconds: float = seconds(3600.0, "Default and largest max_seconds of a job.")
     max_boxes: int = count(10_000_000, 1, "Default and largest max_boxes of a job.")
@@ -65,6 +70,11 @@ class Settings(BaseSettings):
             problems = [f"{env_name(str(e['loc'][0]))}={e.get('input')!r}: {e['msg']}"
                         for e in err.errors()]
             raise SettingsError("invalid settings: " + "; ".join(problems)) from None
+
+    def policy(self) -> Policy:
+        """The frontier policy of these settings (jobs.frontier)."""
+        return Policy(self.prepave_boxes, self.prepave_seconds, self.initial_tasks, self.fanout,
+                      self.task_seconds)
 
     def to_env(self) -> dict[str, str]:
         """The environment variables that give these settings to another process."""

@@ -1,9 +1,10 @@
 """In-process solve and classify over a local process pool: the embedded default of the CLI.
 
-The initial box is pre-paved for a few boxes, its open frontier is split over the processes, and
-every task runs for at most ``SLICE_SECONDS`` before its own open frontier is split and re-queued,
-so long branches spread over all processes.  The paver is deterministic per box, so the solution
-boxes do not depend on the number of processes; records are sorted by :func:`sort_records`.
+Each system is paved by the tasks of the frontier policy the RQ workers use (jobs.frontier,
+default settings): a pre-pave of the initial box dealt into tasks, each task one time slice whose
+open frontier is dealt into new tasks, so long branches spread over all processes.  The paver is
+deterministic per box, so the solution boxes do not depend on the number of processes (nor on
+where the tasks ran); records are sorted by :func:`sort_records`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from multiprocessing import get_context
 
 import numpy as np
 
+from jobs.frontier import DEFAULT, stays_open
 from solver.classify import CHEAP_METHODS, Classifier
 from solver.io import records_from_boxes, result_document, sort_records
 from solver.model import Model, build_system, compile_mechanism, load_mechanism
@@ -26,10 +28,6 @@ from solver.paver import Limits, solve_paver
 from solver.progress import Progress
 from solver.run import SPECS, SYSTEMS, classify_records, refine_record
 from solver.system import ExpandedSystem
-
-PREPAVE_BOXES = 16
-SLICE_SECONDS = 2.0
-TASKS_PER_PROCESS = 2
 
 _worker: dict = {}
 
@@ -48,7 +46,7 @@ def solve(
     processes = processes or os.cpu_count() or 1
     with _executor(model, tuple(systems), sigma, False, processes) as executor:
         records, stats = _solve_systems(
-            executor, model, systems, sigma, limits or Limits(), processes, show_progress
+            executor, model, systems, sigma, limits or Limits(), show_progress
         )
     return sort_records(model, records), {
         **stats,
@@ -73,7 +71,7 @@ def classify(
     processes = processes or os.cpu_count() or 1
     with _executor(model, tuple(systems), sigma, True, processes) as executor:
         records, solve_stats = _solve_systems(
-            executor, model, systems, sigma, limits, processes, show_progress
+            executor, model, systems, sigma, limits, show_progress
         )
         records, classify_stats = _classify_records(
             executor, records, refine_floor, processes, show_progress, _deadline(started, limits)
@@ -155,7 +153,6 @@ def _solve_systems(
     systems: dict[str, ExpandedSystem],
     sigma: float,
     limits: Limits,
-    processes: int,
     show_progress: bool,
 ) -> tuple[list[dict], dict]:
     """Records and stats of every system of a run (``seconds`` elapsed, ``cpu_seconds`` the
@@ -169,7 +166,7 @@ def _solve_systems(
         left = None if deadline is None else max(0.0, deadline - time.monotonic())
         solutions, open_boxes, stats = _pave(
             executor, source, system.initial_box, sigma,
-            Limits(max_boxes=limits.max_boxes, max_seconds=left), processes, progress
+            Limits(max_boxes=limits.max_boxes, max_seconds=left), progress
         )
         records += records_from_boxes(model, system, solutions)
         per_source[source] = {**stats, "solution_boxes": len(solutions), "open_boxes": open_boxes}
@@ -185,47 +182,38 @@ def _pave(
     box: np.ndarray,
     sigma: float,
     limits: Limits,
-    processes: int,
     progress: Progress,
 ) -> tuple[np.ndarray, int, dict]:
-    """Pave one box with time-sliced tasks: solution boxes, number of open boxes, summed stats.
+    """Pave one box with the tasks of the frontier policy (jobs.frontier, as the RQ workers do):
+    solution boxes, number of open boxes, summed stats.
 
-    ``running`` maps each task to the boxes it may still process, so the tasks together never
-    exceed ``limits.max_boxes``.
+    ``running`` maps each task to whether it is the pre-pave and its box budget, so the tasks
+    together never exceed ``limits.max_boxes``.
     """
     deadline = None if limits.max_seconds is None else time.monotonic() + limits.max_seconds
     totals: Counter = Counter()
     solutions = [np.empty((0, *box.shape))]
     open_boxes = 0
-    first = Limits(max_boxes=_min_defined(PREPAVE_BOXES * processes, limits.max_boxes),
-                   max_seconds=limits.max_seconds)
-    running = {executor.submit(_pave_task, source, box[None], sigma, first): first.max_boxes}
+    first = DEFAULT.limits(True, limits.max_boxes, limits.max_seconds)
+    running = {executor.submit(_pave_task, source, box[None], sigma, first):
+               (True, limits.max_boxes)}
     while running:
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         for future in done:
-            del running[future]
+            prepave, budget = running.pop(future)
             found, frontier, stats = future.result()
             solutions.append(found)
             stats["cpu_seconds"] = stats.pop("seconds")
             totals.update(_numbers(stats))
-            if not len(frontier):
-                continue
-            parts = max(1, min(len(frontier), TASKS_PER_PROCESS * processes - len(running)))
-            spare = None
-            if limits.max_boxes is not None:
-                spare = limits.max_boxes - totals["boxes_processed"] - sum(running.values())
-                parts = min(parts, spare)
-            seconds = SLICE_SECONDS if deadline is None else deadline - time.monotonic()
-            if parts < 1 or seconds <= 0:
-                open_boxes += len(frontier)
-                continue
-            budget = Limits(
-                max_boxes=None if spare is None else spare // parts,
-                max_seconds=min(SLICE_SECONDS, seconds),
-            )
-            for part in np.array_split(frontier, parts):
-                task = executor.submit(_pave_task, source, part, sigma, budget)
-                running[task] = budget.max_boxes or 0
+            left = None if budget is None else max(0, budget - stats["boxes_processed"])
+            seconds = None if deadline is None else deadline - time.monotonic()
+            for part, share in DEFAULT.split(prepave, frontier, left):
+                if stays_open(share, seconds):
+                    open_boxes += len(part)
+                    continue
+                task = executor.submit(_pave_task, source, part, sigma,
+                                       DEFAULT.limits(False, share, seconds))
+                running[task] = (False, share)
         found_so_far = sum(len(s) for s in solutions)
         progress.update(int(totals["boxes_processed"]), note=f"processed, {found_so_far} boxes")
     return np.concatenate(solutions), open_boxes, dict(totals)
@@ -287,8 +275,3 @@ def _numbers(stats: dict) -> dict:
     return {
         k: v for k, v in stats.items() if isinstance(v, int | float) and not isinstance(v, bool)
     }
-
-
-def _min_defined(a: int, b: int | None) -> int:
-    """The smaller of ``a`` and ``b``, ignoring an undefined ``b``."""
-    return a if b is None else min(a, b)

@@ -14,11 +14,14 @@ TERMINAL = ("done", "failed", "cancelled", "truncated")
 
 @dataclass(frozen=True)
 class Task:
-    """A unit of work: boxes of one system to pave (processing at most ``budget`` boxes), and
-    solution boxes to classify."""
+    """A unit of work on one system, of a ``kind``: ``prepave`` its initial box and deal the
+    frontier, ``solve`` (pave ``boxes``, processing at most ``budget`` of them) or ``classify``
+    its ``solutions``; ``parent`` is the task that left it (None for a job's first tasks)."""
 
     task_id: str
     system: str
+    kind: str = "solve"
+    parent: str | None = None
     boxes: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
     solutions: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
     budget: int = 0
@@ -27,6 +30,8 @@ class Task:
         """The task's hash fields when it is registered."""
         return {
             "system": self.system,
+            "kind": self.kind,
+            "parent": self.parent or "",
             "boxes": encode_boxes(self.boxes),
             "solutions": encode_boxes(self.solutions),
             "budget": self.budget,

@@ -1,38 +1,34 @@
-"""How open boxes, solution boxes and the box budget are dealt into tasks, so the whole fleet
-shares them."""
+"""A job's tasks: its first ones (a pre-pave per system), and a task's children: its open
+frontier dealt by the frontier policy (jobs.frontier) into paving tasks, and the solution boxes
+it leaves in classifying tasks."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
+from jobs.frontier import Policy, shares
 from jobs.schema import Task
+from solver.run import SYSTEMS
 
 
-def chunks(items: np.ndarray, parts: int) -> list[np.ndarray]:
-    """Deal items into at most ``parts`` non-empty lists (neighbours go to different lists)."""
-    n = min(parts, len(items))
-    return [items[i::n] for i in range(n)]
-
-
-def split_work(prefix: str, system: str, frontier: np.ndarray, solutions: np.ndarray, parts: int,
-               classify_boxes: int) -> list[Task]:
-    """Tasks ``<prefix>.<i>`` paving ``frontier`` in ``parts``, and tasks ``<prefix>.c<j>``
-    classifying ``solutions``, ``classify_boxes`` at a time."""
-    tasks = [Task(f"{prefix}.{i}", system, boxes=part)
-             for i, part in enumerate(chunks(frontier, parts))]
-    tasks += [Task(f"{prefix}.c{j}", system, solutions=solutions[k:k + classify_boxes])
+def child_tasks(policy: Policy, parent: Task, frontier: np.ndarray, budget: int,
+                solutions: np.ndarray, classify_boxes: int) -> list[Task]:
+    """Tasks ``<parent>.<i>`` paving the pieces of ``frontier`` with their shares of
+    ``budget``, and tasks ``<parent>.c<j>`` classifying ``solutions``, ``classify_boxes`` at a
+    time."""
+    first = parent.kind == "prepave"
+    tasks = [Task(f"{parent.task_id}.{i}", parent.system, "solve", parent.task_id, boxes=part,
+                  budget=share)
+             for i, (part, share) in enumerate(policy.split(first, frontier, budget))]
+    tasks += [Task(f"{parent.task_id}.c{j}", parent.system, "classify", parent.task_id,
+                   solutions=solutions[k:k + classify_boxes])
               for j, k in enumerate(range(0, len(solutions), classify_boxes))]
     return tasks
 
 
-def deal_budget(tasks: list[Task], budget: int) -> list[Task]:
-    """The tasks, the ones that pave sharing ``budget`` boxes (shares differ by at most one), so
-    that together they never process more."""
-    paving = [k for k, task in enumerate(tasks) if len(task.boxes)]
-    dealt = list(tasks)
-    for rank, k in enumerate(paving):
-        share = budget // len(paving) + (rank < budget % len(paving))
-        dealt[k] = replace(tasks[k], budget=share)
-    return dealt
+def first_tasks(system: str, max_boxes: int) -> list[Task]:
+    """A job's first tasks: a pre-pave of each system of ``system`` (``singular``: forward and
+    inverse), sharing ``max_boxes``."""
+    sources = SYSTEMS[system]
+    return [Task(source, source, "prepave", budget=share)
+            for source, share in zip(sources, shares(max_boxes, len(sources)), strict=True)]

@@ -14,6 +14,7 @@ from rq.job import Job
 from jobs import scripts
 from jobs.config import Settings
 from jobs.enqueue import enqueue_tasks
+from jobs.frontier import stays_open
 from jobs.histogram import observe_task
 from jobs.keys import ACTIVE, JOBS, JobKeys
 from jobs.schema import Outcome, Task
@@ -23,10 +24,11 @@ from jobs.versions import encoded
 def kept_children(children: list[Task], status: str | None,
                   deadline: str | None) -> list[Task]:
     """The children a commit registers: none unless the job runs, none past its deadline,
-    otherwise all but the ones that pave with no budget left."""
-    if status != "running" or (deadline is not None and time.time() >= float(deadline)):
+    otherwise all but the paving ones the frontier policy leaves open (no budget left)."""
+    if status != "running":
         return []
-    return [t for t in children if t.budget > 0 or not len(t.boxes)]
+    left = None if deadline is None else float(deadline) - time.time()
+    return [t for t in children if not stays_open(t.budget if t.kind == "solve" else None, left)]
 
 
 def connect(url: str) -> Redis:
@@ -50,9 +52,9 @@ class JobStore:
     # jobs
 
     def create(self, job_id: str, fields: dict[str, str | int | float], tasks: list[Task]) -> str:
-        """Register a job and its first tasks and enqueue them, in one transaction; returns the
-        job's status (``done`` at once when the pre-pave left no task).  The job records this
-        process's library versions (jobs.versions): only matching workers run its tasks."""
+        """Register a queued job and its first tasks (at least one) and enqueue them, in one
+        transaction; returns the job's status.  The job records this process's library versions
+        (jobs.versions): only matching workers run its tasks."""
         keys = JobKeys(job_id)
         now = time.time()
         expire_at = int(now + self.settings.job_ttl)
@@ -63,15 +65,13 @@ class JobStore:
             "boxes_classified": 0,
             "boxes_processed": 0,
             **fields,
-            "status": "queued" if tasks else "done",
+            "status": "queued",
             "created_at": now,
             "expire_at": expire_at,
             "pending": len(tasks),
             "tasks_total": len(tasks),
             "versions": encoded(),
         }
-        if not tasks:
-            record["finished_at"] = now
         with self.redis.pipeline() as pipe:
             pipe.hset(keys.job, mapping=record)
             pipe.expireat(keys.job, expire_at)
@@ -79,8 +79,7 @@ class JobStore:
                 pipe.hset(keys.task(task.task_id), mapping=task.fields())
                 pipe.expireat(keys.task(task.task_id), expire_at)
             pipe.zadd(JOBS, {job_id: expire_at})
-            if tasks:
-                pipe.zadd(ACTIVE, {job_id: expire_at})
+            pipe.zadd(ACTIVE, {job_id: expire_at})
             enqueue_tasks(self.queue, self.settings, job_id, [t.task_id for t in tasks], pipe)
             pipe.execute()
         return record["status"]

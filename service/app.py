@@ -22,6 +22,7 @@ from jobs.config import Settings
 from jobs.keys import JOB_ID, new_job_id
 from jobs.records import class_key
 from jobs.schema import TERMINAL
+from jobs.split import first_tasks
 from jobs.store import JobStore, connect
 from service.access import RequestLog, configure_logging
 from service.errors import answers, mechanism_invalid, validation_failed
@@ -34,8 +35,7 @@ from service.views import WITH_BOXES, job_info, result_stream
 from solver.classes import TYPES, as_class
 from solver.export import csv_lines
 from solver.model import MechanismError
-from worker.context import build_context
-from worker.prepave import initial_tasks
+from solver.run import checked_model
 
 router = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
 
@@ -69,29 +69,27 @@ def class_value(text: str, name: str) -> str:
 @router.post("/jobs", status_code=202, response_model=JobAccepted,
              responses=answers(401, 413, 503))
 def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
-    """Validate and compile the mechanism, pre-pave it into tasks and queue them."""
+    """Validate and compile the mechanism and queue the job's first tasks (a worker pre-paves
+    each system and deals its frontier): no solver work in the request."""
     received = time.time()
     options = bounded(body.options, store.settings)
     try:
-        context = build_context(body.mechanism, options.sigma, options.classify)
+        model = checked_model(body.mechanism, "singular")
     except MechanismError as err:
         raise mechanism_invalid(err) from None
-    tasks, processed, found = initial_tasks(context, store.settings, options.max_boxes)
     job_id = new_job_id()
     fields = {
-        "name": context.model.mechanism.name,
+        "name": model.mechanism.name,
         "mechanism": json.dumps(body.mechanism),
         "options": options.model_dump_json(),
         "sigma": options.sigma,
         "classify": int(options.classify),
-        "boxes_processed": processed,
-        "boxes_found": found,
         "max_boxes": options.max_boxes,
         "deadline": received + options.max_seconds,
     }
     if options.refine_floor is not None:
         fields["refine_floor"] = options.refine_floor
-    status = store.create(job_id, fields, tasks)
+    status = store.create(job_id, fields, first_tasks("singular", options.max_boxes))
     response.headers["Location"] = f"/v1/jobs/{job_id}"
     return JobAccepted(id=job_id, status=status)
 

@@ -5,7 +5,15 @@ from __future__ import annotations
 
 from solver.classify import BoxClass, Classifier
 from solver.io import coordinate_ranges, q_bounds
-from solver.model import CONFIG, FORWARD, INVERSE, Model
+from solver.model import (
+    CONFIG,
+    FORWARD,
+    INVERSE,
+    Model,
+    check_spec,
+    compile_mechanism,
+    load_mechanism,
+)
 
 SPECS = {"config": CONFIG, "forward": FORWARD, "inverse": INVERSE}
 SYSTEMS = {
@@ -14,6 +22,15 @@ SYSTEMS = {
     "inverse": ("inverse",),
     "singular": ("forward", "inverse"),
 }
+
+
+def checked_model(mechanism: dict, system: str) -> Model:
+    """The compiled model of a mechanism, checked to have the systems of ``system`` without
+    building them (cheap); MechanismError naming the field otherwise."""
+    model = compile_mechanism(load_mechanism(mechanism))
+    for source in SYSTEMS[system]:
+        check_spec(model, SPECS[source])
+    return model
 
 
 def classify_records(classifier: Classifier, model: Model, records: list[dict]) -> list[dict]:

@@ -100,15 +100,13 @@ def test_server_limits_are_the_default_and_the_maximum(client, service_settings)
 
 
 @pytest.mark.parametrize("max_boxes", [100, 3])
-def test_max_boxes_is_dealt_to_the_initial_tasks(client, max_boxes):
+def test_max_boxes_is_dealt_to_the_first_tasks(client, max_boxes):
     job_id = submit(client, mechanism("fourbar"), sigma=0.05, max_boxes=max_boxes)
     store = client.app.state.store
-    job = store.job(job_id)
-    budgets = [int(store.redis.hget(k, "budget"))
-               for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
-    assert len(budgets) > 1
-    assert sum(budgets) + int(job["boxes_processed"]) == max_boxes
-    assert max(budgets) - min(budgets) <= 1
+    tasks = [store.task(job_id, source) for source in ("forward", "inverse")]
+    assert [t["kind"] for t in tasks] == ["prepave", "prepave"]
+    budgets = [int(t["budget"]) for t in tasks]
+    assert sum(budgets) == max_boxes and max(budgets) - min(budgets) <= 1
 
 
 @pytest.mark.parametrize("bound", [1e10, -2e6])
@@ -149,14 +147,14 @@ def test_unknown_job_is_404(client):
         assert "nope" in response.json()["detail"]
 
 
-@pytest.mark.parametrize("suffix", [":tally", ":order", ":boxes", ":running", ":task:inverse.1"])
+@pytest.mark.parametrize("suffix", [":tally", ":order", ":boxes", ":running", ":task:forward"])
 def test_a_malformed_job_id_is_404_and_reads_no_sub_key(client, suffix):
     store = client.app.state.store
     job_id = submit(client, mechanism("arm2r"), sigma=0.5)
-    assert store.claim(job_id, "inverse.0", "tok") == "running"
+    assert store.claim(job_id, "inverse", "tok") == "running"
     record = BoxRecord("k", json.dumps({"source": "inverse"}), (), "inverse", ("source inverse",))
-    assert store.commit(job_id, "inverse.0", "tok", Outcome(records=[record]))
-    assert store.claim(job_id, "inverse.1", "tok") == "running"  # every sub-key exists now
+    assert store.commit(job_id, "inverse", "tok", Outcome(records=[record]))
+    assert store.claim(job_id, "forward", "tok") == "running"  # every sub-key exists now
     for path in ("", "/boxes", "/result"):
         response = client.get(f"/v1/jobs/{job_id}{suffix}{path}")
         assert response.status_code == 404, (path, response.text)

@@ -146,7 +146,7 @@ def test_job_keys_expire(client, fleet):
     assert all(0 < redis.ttl(k) <= 3600 for k in keys)
 
 
-def test_job_without_singularities_is_done_at_once(client):
+def test_job_without_singularities_is_done_after_its_pre_pave(client, fleet):
     identity = {
         "name": "identity",
         "variables": [{"name": "x", "kind": "real", "range": [-1, 1], "role": "output"},
@@ -154,9 +154,12 @@ def test_job_without_singularities_is_done_at_once(client):
         "equations": ["x = u"],
     }
     response = client.post("/v1/jobs", json={"mechanism": identity})
-    assert response.status_code == 202 and response.json()["status"] == "done"
+    assert response.status_code == 202 and response.json()["status"] == "queued"
     job_id = response.json()["id"]
-    assert client.get(f"/v1/jobs/{job_id}").json()["summary"]["boxes"] == 0
+    fleet.start(1)
+    info = wait_until(client, job_id)
+    assert info["status"] == "done" and info["progress"]["tasks_done"] == 2
+    assert info["summary"]["boxes"] == 0
     assert client.get(f"/v1/jobs/{job_id}/result").json()["boxes"] == []
 
 

@@ -48,9 +48,9 @@ def metric(text: str, name: str) -> float:
 def test_metrics_show_jobs_tasks_boxes_and_task_durations(client):
     job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
     store = client.app.state.store
-    assert store.claim(job_id, "inverse.0", "tok") == "running"
+    assert store.claim(job_id, "inverse", "tok") == "running"
     processed = int(store.job(job_id)["boxes_processed"])
-    assert store.commit(job_id, "inverse.0", "tok", Outcome(processed=5, seconds=0.3))
+    assert store.commit(job_id, "inverse", "tok", Outcome(processed=5, seconds=0.3))
     text = client.get("/metrics").text
     assert metric(text, 'singmap_jobs{status="running"}') == 1
     assert metric(text, 'singmap_jobs{status="done"}') == 0

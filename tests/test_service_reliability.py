@@ -14,6 +14,7 @@ from rq.registry import StartedJobRegistry
 from service_support import all_boxes, box_set, mechanism, solved_records, submit, wait_until
 
 from jobs.enqueue import enqueue_tasks
+from jobs.keys import JobKeys
 from jobs.schema import BoxRecord, Outcome, Task
 from worker.lease import Reaper
 
@@ -79,25 +80,26 @@ def test_a_task_run_again_changes_nothing(client, fleet):
 def test_lost_lease_first_commit_wins(client, fleet):
     job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
     store = client.app.state.store
-    assert store.claim(job_id, "inverse.0", "stale-worker") == "running"
-    store.redis.delete(f"singmap:job:{job_id}:lease:inverse.0")  # its heartbeat stopped
-    assert store.reap(job_id) == ["inverse.0"]
+    assert store.claim(job_id, "inverse", "stale-worker") == "running"
+    store.redis.delete(JobKeys(job_id).lease("inverse"))  # its heartbeat stopped
+    assert store.reap(job_id) == ["inverse"]
     fleet.start(1)
     info = wait_until(client, job_id)
     late = Outcome(records=[stray("late")],
-                   children=[Task("inverse.0.0", "inverse", boxes=np.array([[[0.0], [1.0]]]))])
-    assert store.commit(job_id, "inverse.0", "stale-worker", late) is False
+                   children=[Task("inverse.0", "inverse", boxes=np.array([[[0.0], [1.0]]]))])
+    assert store.commit(job_id, "inverse", "stale-worker", late) is False
     assert info["status"] == "done"
     assert box_set(all_boxes(client, job_id, limit=100)) == box_set(solved_records("arm2r", 0.5))
 
 
 def test_a_task_that_keeps_failing_fails_the_job(client, fleet):
     job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
-    client.app.state.store.redis.hset(f"singmap:job:{job_id}:task:inverse.0", "boxes", "[[oops")
+    store = client.app.state.store
+    store.redis.hset(JobKeys(job_id).task("inverse"), "solutions", "[[oops")
     fleet.start(1)
     info = wait_until(client, job_id)
     assert info["status"] == "failed"
-    assert "inverse.0" in info["error"] and "boxes are not base64 text" in info["error"]
+    assert "inverse" in info["error"] and "boxes are not base64 text" in info["error"]
 
 
 def dequeue(store) -> Job:

@@ -14,8 +14,9 @@ from service_support import mechanism, submit
 from jobs.keys import ACTIVE, JOBS, JobKeys, new_job_id
 from jobs.schema import BoxRecord, Outcome, Task
 from jobs.store import JobStore
+from jobs.wire import encode_boxes
 
-TASK = "inverse.0"
+TASK = "inverse"
 
 
 def record(key: str) -> BoxRecord:
@@ -51,7 +52,8 @@ def test_a_stale_workers_commit_after_a_re_run_is_a_no_op(client, stale_first):
 
 def test_a_done_task_drops_its_boxes(client):
     store, job_id = rerun(client)
-    assert store.task(job_id, TASK)["boxes"]
+    boxes = encode_boxes(np.array([[[0.0], [1.0]]]))
+    store.redis.hset(JobKeys(job_id).task(TASK), mapping={"boxes": boxes, "solutions": boxes})
     assert store.commit(job_id, TASK, "fresh", Outcome())
     task = store.task(job_id, TASK)
     assert task["state"] == "done" and "boxes" not in task and "solutions" not in task
@@ -76,7 +78,7 @@ def test_no_rq_job_for_a_dropped_child(client):
     store, job_id = rerun(client)
     queued = store.queue.count
     children = [paving("a", 5), paving("b", 0),
-                Task("c", "inverse", solutions=np.array([[[0.0], [0.1]]]))]
+                Task("c", "inverse", "classify", solutions=np.array([[[0.0], [0.1]]]))]
     assert store.commit(job_id, TASK, "fresh", Outcome(children=children))
     ids = store.queue.get_job_ids()[queued:]
     jobs = Job.fetch_many(ids, connection=Redis.from_url(store.settings.redis_url))
@@ -89,7 +91,8 @@ def test_past_the_deadline_no_child_is_registered(client):
     store, job_id = rerun(client)
     store.redis.hset(JobKeys(job_id).job, "deadline", time.time() - 1)
     queued = store.queue.count
-    children = [paving("a", 5), Task("c", "inverse", solutions=np.array([[[0.0], [0.1]]]))]
+    children = [paving("a", 5),
+                Task("c", "inverse", "classify", solutions=np.array([[[0.0], [0.1]]]))]
     assert store.commit(job_id, TASK, "fresh", Outcome(children=children))
     assert store.queue.count == queued and store.job(job_id)["truncated"] == "1"
 

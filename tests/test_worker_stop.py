@@ -49,8 +49,8 @@ def test_classification_stops_at_the_next_box(arm2r, floor, covered):
 def test_a_task_stops_once_cancelled_past_its_deadline_or_without_its_lease(client):
     store = client.app.state.store
     job_id = submit(client, mechanism("arm2r"), sigma=0.5, max_seconds=600)
-    assert store.claim(job_id, "inverse.0", "tok") == "running"
-    lease = Lease(store, job_id, "inverse.0", "tok")
+    assert store.claim(job_id, "inverse", "tok") == "running"
+    lease = Lease(store, job_id, "inverse", "tok")
     job = store.job(job_id)
     assert stop_check(lease, job)() is False
     assert stop_check(lease, {**job, "deadline": str(time.time() - 1)})() is True
@@ -64,6 +64,6 @@ def test_a_task_stops_once_cancelled_past_its_deadline_or_without_its_lease(clie
 def test_a_cut_outcome_truncates_the_job(client):
     store = client.app.state.store
     job_id = submit(client, mechanism("arm2r"), sigma=0.5)
-    assert store.claim(job_id, "inverse.0", "tok") == "running"
-    assert store.commit(job_id, "inverse.0", "tok", Outcome(cut=True))
+    assert store.claim(job_id, "inverse", "tok") == "running"
+    assert store.commit(job_id, "inverse", "tok", Outcome(cut=True))
     assert store.redis.hget(JobKeys(job_id).job, "truncated") == "1"

@@ -10,10 +10,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from jobs.frontier import Policy
 from jobs.records import box_key, rank, summary_of_tally, tally
-from jobs.split import split_work
+from jobs.schema import Task
+from jobs.split import child_tasks
 from jobs.wire import decode_boxes, encode_boxes
 from solver.io import record_key, summary
+from solver.paver import Limits
 
 N_X = 5
 
@@ -43,12 +46,16 @@ def test_bad_box_text_is_named():
         decode_boxes(encode_boxes(np.zeros(7)), N_X)
 
 
-def test_split_work_deals_every_box_to_exactly_one_task():
+def test_child_tasks_deal_every_box_to_exactly_one_task_and_share_the_budget():
     frontier, solutions = stack(23, seed=1), stack(150, seed=2)
-    tasks = split_work("t", "forward", frontier, solutions, parts=4, classify_boxes=64)
-    paving = [t for t in tasks if len(t.boxes)]
+    parent = Task("t", "forward", "solve")
+    tasks = child_tasks(Policy(fanout=4), parent, frontier, 10, solutions, classify_boxes=64)
+    paving = [t for t in tasks if t.kind == "solve"]
     assert [t.task_id for t in paving] == ["t.0", "t.1", "t.2", "t.3"]
-    assert [len(t.solutions) for t in tasks[4:]] == [64, 64, 22]
+    assert [t.budget for t in paving] == [3, 3, 2, 2]
+    assert {t.parent for t in tasks} == {"t"}
+    assert [(t.kind, len(t.solutions)) for t in tasks[4:]] == [("classify", 64)] * 2 + [
+        ("classify", 22)]
 
     def sent(name: str) -> list[bytes]:
         """Every box the tasks carry in field ``name``, as bytes, after encoding and decoding."""
@@ -106,3 +113,16 @@ def test_summary_of_tally_is_the_summary_of_the_records():
     ]
     counts = Counter(counter for r in records for counter in tally(r))
     assert summary_of_tally({k: str(n) for k, n in counts.items()}) == summary(records)
+
+
+def test_a_prepave_deals_into_initial_tasks_and_a_slice_into_fanout():
+    policy = Policy(prepave_boxes=8, prepave_seconds=1.0, initial_tasks=5, fanout=2,
+                    slice_seconds=3.0)
+    frontier = stack(12, seed=3)
+    assert [len(p) for p, _ in policy.split(True, frontier, 7)] == [3, 3, 2, 2, 2]
+    assert [s for _, s in policy.split(True, frontier, 7)] == [2, 2, 1, 1, 1]
+    assert [len(p) for p, _ in policy.split(False, frontier, None)] == [6, 6]
+    assert policy.limits(True, 100, None) == Limits(max_boxes=8, max_seconds=1.0)
+    assert policy.limits(True, 3, 0.5) == Limits(max_boxes=3, max_seconds=0.5)
+    assert policy.limits(False, 50, -1.0) == Limits(max_boxes=50, max_seconds=0.0)
+    assert policy.limits(False, None, None) == Limits(max_boxes=None, max_seconds=3.0)

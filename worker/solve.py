@@ -1,4 +1,5 @@
-"""One task's computation: pave its boxes within a budget, classify the solution boxes."""
+"""One task's computation: pre-pave or pave its boxes within a budget, classify the solution
+boxes."""
 
 from __future__ import annotations
 
@@ -9,11 +10,10 @@ import numpy as np
 
 from jobs.config import Settings
 from jobs.records import stored
-from jobs.schema import Outcome
-from jobs.split import deal_budget, split_work
+from jobs.schema import Outcome, Task
+from jobs.split import child_tasks
 from jobs.wire import decode_boxes
 from solver.io import records_from_boxes
-from solver.paver import Limits
 from solver.run import classify_records, refine_record
 from worker.context import JobContext
 from worker.lease import Lease
@@ -21,33 +21,36 @@ from worker.lease import Lease
 CLASSIFY_BATCH = 16  # records classified between two stop checks (without a refine floor)
 
 
-def task_limits(job: dict[str, str], task: dict[str, str], settings: Settings) -> Limits:
-    """The paver limits of a task: the time slice, cut by the job's deadline, and the task's
-    share of the job's box budget."""
-    seconds = max(0.0, min(settings.task_seconds, float(job["deadline"]) - time.time()))
-    return Limits(max_boxes=int(task.get("budget") or 0), max_seconds=seconds)
+def seconds_left(job: dict[str, str]) -> float:
+    """Seconds until the job's deadline."""
+    return float(job["deadline"]) - time.time()
 
 
 def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[str, str],
             lease: Lease, settings: Settings) -> Outcome:
-    """Pave the task's boxes, then classify up to ``classify_boxes`` solution boxes itself.
+    """Run a task as the frontier policy says (jobs.frontier): a ``prepave`` task paves its
+    system's initial box, a ``solve`` task its boxes, for one slice within its box budget; then
+    classify up to ``classify_boxes`` solution boxes itself (a pre-pave leaves them all to
+    ``classify`` tasks, so that its frontier is dealt at once).
 
     The open frontier (with what is left of the task's box budget) and the solution boxes beyond
     that go back on the queue as new tasks.  Classification stops early when the job is no longer
     running, its deadline has passed or the lease was lost (``Outcome.cut``).
     """
     started = time.perf_counter()
-    system = task["system"]
-    paver = context.pavers[system]
-    n_x = paver.system.n_x
-    boxes = decode_boxes(task["boxes"], n_x)
-    result = paver.run(context.sigma, boxes, task_limits(job, task, settings))
+    parent = Task(task_id, task["system"], task["kind"])
+    first = parent.kind == "prepave"
+    paver = context.pavers[parent.system]
+    n_x, budget = paver.system.n_x, int(task["budget"])
+    boxes = paver.system.initial_box[None] if first else decode_boxes(task["boxes"], n_x)
+    policy = settings.policy()
+    result = paver.run(context.sigma, boxes, policy.limits(first, budget, seconds_left(job)))
     solved = decode_boxes(task["solutions"], n_x)
     solutions = np.concatenate([solved, result.solutions])
-    own = solutions[: settings.classify_boxes] if context.classify else solutions
-    children = split_work(task_id, system, result.frontier, solutions[len(own):],
-                          settings.fanout, settings.classify_boxes)
-    left = max(0, int(task.get("budget") or 0) - result.stats.boxes_processed)
+    own = solutions[: 0 if first else settings.classify_boxes] if context.classify else solutions
+    children = child_tasks(policy, parent, result.frontier,
+                           max(0, budget - result.stats.boxes_processed), solutions[len(own):],
+                           settings.classify_boxes)
     records = records_from_boxes(context.model, paver.system, own)
     done = len(records)
     if context.classify and records:
@@ -56,7 +59,7 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
                                    stop_check(lease, job))
     return Outcome(
         records=[stored(context.model, r) for r in records],
-        children=deal_budget(children, left),
+        children=children,
         found=len(result.solutions),
         classified=done if context.classify else 0,
         processed=result.stats.boxes_processed,

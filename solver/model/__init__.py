@@ -17,6 +17,7 @@ from solver.model.systems import (
     Orthogonal,
     SystemSpec,
     build_system,
+    check_spec,
     lift,
 )
 
@@ -34,6 +35,7 @@ __all__ = [
     "VelocitySpec",
     "arc_interval",
     "build_system",
+    "check_spec",
     "compile_mechanism",
     "lift",
     "load_mechanism",

@@ -87,11 +87,17 @@ def _dot(model: Model, spec: SystemSpec, pair: Orthogonal, xis: dict[str, list[P
                Poly())
 
 
-def build_system(model: Model, spec: SystemSpec) -> ExpandedSystem:
-    """The expanded form of ``Phi = 0`` plus the kernel conditions of ``spec``."""
+def check_spec(model: Model, spec: SystemSpec) -> None:
+    """Raise MechanismError if the model cannot have the system of ``spec`` (cheap: before any
+    expansion, so the API can refuse such a mechanism in the request)."""
     if spec.kernels and not model.has_roles:
         raise MechanismError("variables", f"the {spec.name} system needs roles "
                              "(input/output/passive) on the variables")
+
+
+def build_system(model: Model, spec: SystemSpec) -> ExpandedSystem:
+    """The expanded form of ``Phi = 0`` plus the kernel conditions of ``spec``."""
+    check_spec(model, spec)
     if len({k.name for k in spec.kernels}) != len(spec.kernels):
         raise ValueError(f"kernel names of {spec.name!r} are not distinct")
     names = list(model.qnames)
