@@ -1,4 +1,5 @@
-"""Redis key names: every key of a job lives under ``singmap:job:<id>``."""
+"""Redis key names: every key of a job lives under ``singmap:{<id>}``, hash-tagged by the job id
+so that a job's keys share one Redis Cluster slot (each Lua script touches one job only)."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ class JobKeys:
     @property
     def prefix(self) -> str:
         """The common prefix of the job's keys."""
-        return f"{ROOT}:job:{self.job_id}"
+        return f"{ROOT}:{{{self.job_id}}}"
 
     @property
     def job(self) -> str:
@@ -60,6 +61,11 @@ class JobKeys:
     def tally(self) -> str:
         """Hash: summary counter (jobs.records.tally) -> boxes counted."""
         return f"{self.prefix}:tally"
+
+    @property
+    def trace(self) -> str:
+        """Hash: task id -> JSON of its successful run (jobs.trace), for the fleet simulation."""
+        return f"{self.prefix}:trace"
 
     def task(self, task_id: str) -> str:
         """Hash: a task's system, boxes, state, run count and the RQ job that claimed it."""

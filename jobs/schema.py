@@ -55,8 +55,8 @@ class BoxRecord:
 @dataclass
 class Outcome:
     """What a task run produced: its box records, the tasks it leaves, and counters; ``cut``
-    when it stopped before classifying all its boxes (the job then ends truncated); ``seconds``
-    its run time."""
+    when it stopped before classifying all its boxes (the job then ends truncated); ``started``
+    (unix time) and ``seconds`` (wall) of its run."""
 
     records: list[BoxRecord] = field(default_factory=list)
     children: list[Task] = field(default_factory=list)
@@ -64,4 +64,5 @@ class Outcome:
     classified: int = 0
     processed: int = 0
     cut: bool = False
+    started: float = 0.0
     seconds: float = 0.0

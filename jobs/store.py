@@ -7,7 +7,7 @@ import time
 from collections import Counter
 from collections.abc import Iterator
 
-from redis import Redis, WatchError
+from redis import ConnectionPool, Redis, WatchError
 from rq import Queue
 from rq.job import Job
 
@@ -17,8 +17,11 @@ from jobs.enqueue import enqueue_tasks
 from jobs.frontier import stays_open
 from jobs.histogram import observe_task
 from jobs.keys import ACTIVE, JOBS, JobKeys
-from jobs.schema import Outcome, Task
+from jobs.schema import TERMINAL, Outcome, Task
+from jobs.trace import trace_entry, trace_tasks
 from jobs.versions import encoded
+
+TRACED = ("state", "parent", "kind", "system")  # the task fields a commit reads
 
 
 def kept_children(children: list[Task], status: str | None,
@@ -36,13 +39,20 @@ def connect(url: str) -> Redis:
     return Redis.from_url(url, decode_responses=True)
 
 
+def bytes_client(redis: Redis) -> Redis:
+    """A client of the same server answering with bytes, as RQ needs (its jobs are pickled)."""
+    pool = redis.connection_pool
+    kwargs = {**pool.connection_kwargs, "decode_responses": False}
+    return Redis(connection_pool=ConnectionPool(connection_class=pool.connection_class, **kwargs))
+
+
 class JobStore:
     """Jobs and their tasks and boxes in Redis; every state change is atomic (Lua or MULTI)."""
 
     def __init__(self, redis: Redis, settings: Settings):
         self.redis = redis
         self.settings = settings
-        self.queue = Queue(settings.queue, connection=redis)
+        self.queue = Queue(settings.queue, connection=bytes_client(redis))
         self._claim = redis.register_script(scripts.CLAIM)
         self._heartbeat = redis.register_script(scripts.HEARTBEAT)
         self._release = redis.register_script(scripts.RELEASE)
@@ -122,13 +132,26 @@ class JobStore:
 
     def end(self, job_id: str, status: str, error: str = "") -> str:
         """Move a queued or running job to ``status``; returns the status it has afterwards."""
-        keys = JobKeys(job_id)
-        return self._end(keys=[keys.job, ACTIVE], args=[job_id, status, error])
+        after = self._end(keys=[JobKeys(job_id).job], args=[status, error])
+        if after == status:
+            self.redis.zrem(ACTIVE, job_id)
+        return after
 
     def active_jobs(self) -> list[str]:
-        """Ids of the jobs that still have pending tasks (an entry goes when its job expires)."""
+        """Ids of the jobs that may still have pending tasks, after dropping from the active set
+        the expired ones (by score, like RQ's registries) and the ones that have ended (whose
+        removal a dead process may have missed)."""
         self.redis.zremrangebyscore(ACTIVE, "-inf", time.time())
-        return self.redis.zrange(ACTIVE, 0, -1)
+        ids = self.redis.zrange(ACTIVE, 0, -1)
+        with self.redis.pipeline(transaction=False) as pipe:
+            for job_id in ids:
+                pipe.hget(JobKeys(job_id).job, "status")
+            statuses = pipe.execute()
+        ended = [job_id for job_id, status in zip(ids, statuses, strict=True)
+                 if status is None or status in TERMINAL]
+        if ended:
+            self.redis.zrem(ACTIVE, *ended)
+        return [job_id for job_id in ids if job_id not in ended]
 
     # tasks
 
@@ -180,37 +203,41 @@ class JobStore:
             while True:
                 try:
                     pipe.watch(keys.task(task_id), keys.lease(task_id), keys.job)
-                    if (pipe.hget(keys.task(task_id), "state") in (None, "done")
-                            or pipe.get(keys.lease(task_id)) != token):
+                    task = dict(zip(TRACED, pipe.hmget(keys.task(task_id), TRACED), strict=True))
+                    if task["state"] in (None, "done") or pipe.get(keys.lease(task_id)) != token:
                         return False
                     status, deadline = pipe.hmget(keys.job, "status", "deadline")
                     kept = kept_children(outcome.children, status, deadline)
                     head = json.dumps({
-                        "index": members,
+                        "index": list(members.values()),
                         "ranked": [f"{r.rank} {r.key}" for r in outcome.records],
                         "tally": tally,
-                        "children": [[keys.task(t.task_id),
-                                      [str(x) for kv in t.fields().items() for x in kv]]
+                        "children": [[str(x) for kv in t.fields().items() for x in kv]
                                      for t in kept],
                         "truncate": int(outcome.cut or len(kept) < len(outcome.children)),
                         "found": outcome.found,
                         "classified": outcome.classified,
                         "processed": outcome.processed,
+                        "trace": trace_entry(task, outcome, kept),
                     })
                     pipe.multi()
                     self._commit(
                         keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id),
-                              keys.boxes, keys.order, ACTIVE, keys.result_order, keys.tally],
-                        args=[task_id, job_id, token, head, *boxes],
+                              keys.boxes, keys.order, keys.result_order, keys.tally, keys.trace,
+                              *members, *(keys.task(t.task_id) for t in kept)],
+                        args=[task_id, token, head, *boxes],
                         client=pipe,
                     )
                     enqueue_tasks(self.queue, self.settings, job_id,
                                   [t.task_id for t in kept], pipe)
                     observe_task(pipe, outcome.seconds)
-                    pipe.execute()
-                    return True
+                    _, _, pending = pipe.execute()[0]
+                    break
                 except WatchError:
                     continue
+        if pending <= 0:
+            self.redis.zrem(ACTIVE, job_id)
+        return True
 
     def reap(self, job_id: str) -> list[str]:
         """Re-queue the job's running tasks whose lease expired; returns their ids."""
@@ -299,6 +326,10 @@ class JobStore:
         box_keys = box_keys[:limit]
         records = self.redis.hmget(keys.boxes, box_keys) if box_keys else []
         return list(zip(box_keys, records, strict=True)), (box_keys[-1] if more else None)
+
+    def trace(self, job_id: str) -> list[dict]:
+        """The job's task runs (jobs.trace), in the order they started."""
+        return trace_tasks(self.redis.hgetall(JobKeys(job_id).trace))
 
     def tally(self, job_id: str) -> dict[str, str]:
         """The job's summary counters (jobs.records.tally)."""

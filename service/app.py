@@ -28,7 +28,15 @@ from service.access import RequestLog, configure_logging
 from service.errors import answers, mechanism_invalid, validation_failed
 from service.limits import bounded
 from service.metrics import add_metrics
-from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
+from service.models import (
+    BoxPage,
+    Health,
+    JobAccepted,
+    JobInfo,
+    JobList,
+    JobRequest,
+    Trace,
+)
 from service.pages import index_page, job_page
 from service.security import BodyLimit, require_token
 from service.views import WITH_BOXES, job_info, result_stream
@@ -114,6 +122,14 @@ def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -
 def get_job(job_id: str, store: Store) -> JobInfo:
     """Status and progress; the summary once the job is done (or truncated)."""
     return job_info(store, job_id, stored_job(store, job_id))
+
+
+@router.get("/jobs/{job_id}/trace", response_model=Trace, responses=answers(401, 404, 503))
+def trace(job_id: str, store: Store) -> Trace:
+    """Every successful task run so far (task, parent, kind, system, wall seconds, start,
+    children), in the order they started; kept as long as the job."""
+    stored_job(store, job_id)
+    return Trace(job=job_id, tasks=store.trace(job_id))
 
 
 @router.delete("/jobs/{job_id}", response_model=JobInfo, responses={

@@ -156,6 +156,25 @@ class BoxPage(BaseModel):
     next: str | None = Field(None, description="URL of the next page; null on the last one.")
 
 
+class TaskRun(BaseModel):
+    """One successful task run, as the workers recorded it (jobs.trace)."""
+
+    task: str = Field(description="The task's id (its parent's id, a dot, its place).")
+    parent: str | None = Field(description="The task that left it; null for a job's first tasks.")
+    kind: Literal["prepave", "solve", "classify"]
+    system: str | None = Field(description="forward or inverse.")
+    seconds: float = Field(description="Wall seconds of the run.")
+    started: float = Field(description="Unix time the run started.")
+    children: list[str] = Field(description="Ids of the tasks the run registered.")
+
+
+class Trace(BaseModel):
+    """A job's task tree with each run's duration: the input of the fleet simulation."""
+
+    job: str
+    tasks: list[TaskRun]
+
+
 class Health(BaseModel):
     """Liveness of the API and its Redis."""
 

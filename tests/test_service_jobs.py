@@ -8,6 +8,7 @@ import io
 from service_support import all_boxes, box_set, comparable, mechanism, submit, wait_until
 
 from jobs import pipeline
+from jobs.keys import JobKeys
 from solver.export import csv_lines
 from solver.model import compile_mechanism, load_mechanism
 from solver.paver import Limits
@@ -141,7 +142,7 @@ def test_job_keys_expire(client, fleet):
     job_id = submit(client, mechanism("fourbar"), sigma=0.05)
     wait_until(client, job_id)
     redis = client.app.state.store.redis
-    keys = redis.keys(f"singmap:job:{job_id}*")
+    keys = redis.keys(f"{JobKeys(job_id).prefix}*")
     assert len(keys) > 3
     assert all(0 < redis.ttl(k) <= 3600 for k in keys)
 

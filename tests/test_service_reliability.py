@@ -62,7 +62,7 @@ def test_a_task_run_again_changes_nothing(client, fleet):
     wait_until(client, job_id)
     store = client.app.state.store
     before = all_boxes(client, job_id)
-    task_ids = [k.rsplit(":", 1)[1] for k in store.redis.keys(f"singmap:job:{job_id}:task:*")]
+    task_ids = [k.rsplit(":", 1)[1] for k in store.redis.keys(JobKeys(job_id).task("*"))]
     summary = client.get(f"/v1/jobs/{job_id}").json()["summary"]
     stale = Outcome(records=[stray("fake")])
     assert not any(store.commit(job_id, task_id, "stale", stale) for task_id in task_ids)

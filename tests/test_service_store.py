@@ -114,9 +114,9 @@ def test_index_and_active_entries_expire_with_their_jobs(client, service_setting
 def test_delete_of_an_ended_job_removes_its_data(client):
     store, job_id = rerun(client)
     client.delete(f"/v1/jobs/{job_id}")
-    assert store.redis.keys(f"singmap:job:{job_id}*")
+    assert store.redis.keys(f"{JobKeys(job_id).prefix}*")
     response = client.delete(f"/v1/jobs/{job_id}")
     assert response.status_code == 204
-    assert store.redis.keys(f"singmap:job:{job_id}*") == []
+    assert store.redis.keys(f"{JobKeys(job_id).prefix}*") == []
     assert client.get(f"/v1/jobs/{job_id}").status_code == 404
     assert job_id not in store.job_ids(100)

@@ -37,7 +37,6 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
     that go back on the queue as new tasks.  Classification stops early when the job is no longer
     running, its deadline has passed or the lease was lost (``Outcome.cut``).
     """
-    started = time.perf_counter()
     parent = Task(task_id, task["system"], task["kind"])
     first = parent.kind == "prepave"
     paver = context.pavers[parent.system]
@@ -64,7 +63,6 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
         classified=done if context.classify else 0,
         processed=result.stats.boxes_processed,
         cut=done < len(own),
-        seconds=time.perf_counter() - started,
     )
 
 

@@ -6,6 +6,7 @@ import json
 import logging
 import secrets
 import time
+from dataclasses import replace
 from functools import cache
 
 from rq import get_current_job
@@ -46,10 +47,12 @@ def run_task(job_id: str, task_id: str) -> str:
         with Lease(jobs, job_id, task_id, token) as lease:
             job = jobs.job(job_id)
             task = jobs.task(job_id, task_id)
+            started, clock = time.time(), time.perf_counter()
             outcome = Outcome()
             if status == "running":
                 outcome = execute(context_for(job_id, job), job, task_id, task, lease,
                                   jobs.settings)
+            outcome = replace(outcome, started=started, seconds=time.perf_counter() - clock)
             committed = jobs.commit(job_id, task_id, token, outcome)
     except BaseException:
         jobs.release(job_id, task_id, token)
