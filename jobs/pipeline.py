@@ -99,10 +99,14 @@ def _init_worker(mechanism: dict, sources: tuple[str, ...], sigma: float, classi
 
 
 def _pave_task(
-    source: str, boxes: np.ndarray, sigma: float, limits: Limits
+    source: str, boxes: np.ndarray, sigma: float, first: bool, budget: int | None,
+    deadline: float | None
 ) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Pave boxes of one system in this process: solution boxes, open frontier, stats."""
-    result = _worker["pavers"][source].run(sigma, boxes, limits)
+    """Pave boxes of one system in this process, as the frontier policy limits the pre-pave
+    (``first``) or a slice from when the task starts (a ``time.monotonic()`` deadline, which
+    is system-wide); solution boxes, open frontier, stats."""
+    left = None if deadline is None else deadline - time.monotonic()
+    result = _worker["pavers"][source].run(sigma, boxes, DEFAULT.limits(first, budget, left))
     return result.solutions, result.frontier, result.stats.as_dict()
 
 
@@ -194,9 +198,8 @@ def _pave(
     totals: Counter = Counter()
     solutions = [np.empty((0, *box.shape))]
     open_boxes = 0
-    first = DEFAULT.limits(True, limits.max_boxes, limits.max_seconds)
-    running = {executor.submit(_pave_task, source, box[None], sigma, first):
-               (True, limits.max_boxes)}
+    running = {executor.submit(_pave_task, source, box[None], sigma, True, limits.max_boxes,
+                               deadline): (True, limits.max_boxes)}
     while running:
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         for future in done:
@@ -211,8 +214,7 @@ def _pave(
                 if stays_open(share, seconds):
                     open_boxes += len(part)
                     continue
-                task = executor.submit(_pave_task, source, part, sigma,
-                                       DEFAULT.limits(False, share, seconds))
+                task = executor.submit(_pave_task, source, part, sigma, False, share, deadline)
                 running[task] = (False, share)
         found_so_far = sum(len(s) for s in solutions)
         progress.update(int(totals["boxes_processed"]), note=f"processed, {found_so_far} boxes")
