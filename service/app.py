@@ -18,23 +18,32 @@ from fastapi.responses import HTMLResponse, JSONResponse, StreamingResponse
 from fastapi_offline import FastAPIOffline
 from redis.exceptions import RedisError
 
+from jobs.config import Settings
+from jobs.keys import JOB_ID, new_job_id
+from jobs.records import class_key
+from jobs.schema import TERMINAL
+from jobs.split import first_tasks
+from jobs.store import JobStore, connect
 from service.access import RequestLog, configure_logging
-from service.config import Settings
 from service.errors import answers, mechanism_invalid, validation_failed
-from service.keys import JOB_ID, new_job_id
 from service.limits import bounded
 from service.metrics import add_metrics
-from service.models import BoxPage, Health, JobAccepted, JobInfo, JobList, JobRequest
+from service.models import (
+    BoxPage,
+    Health,
+    JobAccepted,
+    JobInfo,
+    JobList,
+    JobRequest,
+    Trace,
+)
 from service.pages import index_page, job_page
 from service.security import BodyLimit, require_token
-from service.store import TERMINAL, JobStore, connect
 from service.views import WITH_BOXES, job_info, result_stream
 from solver.classes import TYPES, as_class
 from solver.export import csv_lines
 from solver.model import MechanismError
-from worker.context import build_context
-from worker.prepave import initial_tasks
-from worker.records import class_key
+from solver.run import checked_model
 
 router = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
 
@@ -68,29 +77,27 @@ def class_value(text: str, name: str) -> str:
 @router.post("/jobs", status_code=202, response_model=JobAccepted,
              responses=answers(401, 413, 503))
 def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
-    """Validate and compile the mechanism, pre-pave it into tasks and queue them."""
+    """Validate and compile the mechanism and queue the job's first tasks (a worker pre-paves
+    each system and deals its frontier): no solver work in the request."""
     received = time.time()
     options = bounded(body.options, store.settings)
     try:
-        context = build_context(body.mechanism, options.sigma, options.classify)
+        model = checked_model(body.mechanism, "singular")
     except MechanismError as err:
         raise mechanism_invalid(err) from None
-    tasks, processed, found = initial_tasks(context, store.settings, options.max_boxes)
     job_id = new_job_id()
     fields = {
-        "name": context.model.mechanism.name,
+        "name": model.mechanism.name,
         "mechanism": json.dumps(body.mechanism),
         "options": options.model_dump_json(),
         "sigma": options.sigma,
         "classify": int(options.classify),
-        "boxes_processed": processed,
-        "boxes_found": found,
         "max_boxes": options.max_boxes,
         "deadline": received + options.max_seconds,
     }
     if options.refine_floor is not None:
         fields["refine_floor"] = options.refine_floor
-    status = store.create(job_id, fields, tasks)
+    status = store.create(job_id, fields, first_tasks("singular", options.max_boxes))
     response.headers["Location"] = f"/v1/jobs/{job_id}"
     return JobAccepted(id=job_id, status=status)
 
@@ -115,6 +122,14 @@ def list_jobs(store: Store, limit: Annotated[int, Query(ge=1, le=1000)] = 100) -
 def get_job(job_id: str, store: Store) -> JobInfo:
     """Status and progress; the summary once the job is done (or truncated)."""
     return job_info(store, job_id, stored_job(store, job_id))
+
+
+@router.get("/jobs/{job_id}/trace", response_model=Trace, responses=answers(401, 404, 503))
+def trace(job_id: str, store: Store) -> Trace:
+    """Every successful task run so far (task, parent, kind, system, wall seconds, start,
+    children), in the order they started; kept as long as the job."""
+    stored_job(store, job_id)
+    return Trace(job=job_id, tasks=store.trace(job_id))
 
 
 @router.delete("/jobs/{job_id}", response_model=JobInfo, responses={

@@ -7,7 +7,8 @@ import io
 
 from service_support import all_boxes, box_set, comparable, mechanism, submit, wait_until
 
-from solver import pipeline
+from jobs import pipeline
+from jobs.keys import JobKeys
 from solver.export import csv_lines
 from solver.model import compile_mechanism, load_mechanism
 from solver.paver import Limits
@@ -141,12 +142,12 @@ def test_job_keys_expire(client, fleet):
     job_id = submit(client, mechanism("fourbar"), sigma=0.05)
     wait_until(client, job_id)
     redis = client.app.state.store.redis
-    keys = redis.keys(f"singmap:job:{job_id}*")
+    keys = redis.keys(f"{JobKeys(job_id).prefix}*")
     assert len(keys) > 3
     assert all(0 < redis.ttl(k) <= 3600 for k in keys)
 
 
-def test_job_without_singularities_is_done_at_once(client):
+def test_job_without_singularities_is_done_after_its_pre_pave(client, fleet):
     identity = {
         "name": "identity",
         "variables": [{"name": "x", "kind": "real", "range": [-1, 1], "role": "output"},
@@ -154,9 +155,12 @@ def test_job_without_singularities_is_done_at_once(client):
         "equations": ["x = u"],
     }
     response = client.post("/v1/jobs", json={"mechanism": identity})
-    assert response.status_code == 202 and response.json()["status"] == "done"
+    assert response.status_code == 202 and response.json()["status"] == "queued"
     job_id = response.json()["id"]
-    assert client.get(f"/v1/jobs/{job_id}").json()["summary"]["boxes"] == 0
+    fleet.start(1)
+    info = wait_until(client, job_id)
+    assert info["status"] == "done" and info["progress"]["tasks_done"] == 2
+    assert info["summary"]["boxes"] == 0
     assert client.get(f"/v1/jobs/{job_id}/result").json()["boxes"] == []
 
 

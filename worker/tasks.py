@@ -1,4 +1,4 @@
-"""RQ job functions (enqueued by dotted path from worker.enqueue)."""
+"""RQ job functions (enqueued by dotted path from jobs.enqueue)."""
 
 from __future__ import annotations
 
@@ -6,15 +6,17 @@ import json
 import logging
 import secrets
 import time
+from dataclasses import replace
 from functools import cache
 
 from rq import get_current_job
 from rq.exceptions import AbandonedJobError
 from rq.job import Job
 
-from service.config import Settings
-from service.store import TERMINAL, JobStore, Outcome, connect
-from service.versions import differences
+from jobs.config import Settings
+from jobs.schema import TERMINAL, Outcome
+from jobs.store import JobStore, connect
+from jobs.versions import differences
 from worker.context import context_for
 from worker.lease import Lease
 from worker.solve import execute
@@ -45,10 +47,12 @@ def run_task(job_id: str, task_id: str) -> str:
         with Lease(jobs, job_id, task_id, token) as lease:
             job = jobs.job(job_id)
             task = jobs.task(job_id, task_id)
+            started, clock = time.time(), time.perf_counter()
             outcome = Outcome()
             if status == "running":
                 outcome = execute(context_for(job_id, job), job, task_id, task, lease,
                                   jobs.settings)
+            outcome = replace(outcome, started=started, seconds=time.perf_counter() - clock)
             committed = jobs.commit(job_id, task_id, token, outcome)
     except BaseException:
         jobs.release(job_id, task_id, token)

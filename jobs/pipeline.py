@@ -1,9 +1,10 @@
 """In-process solve and classify over a local process pool: the embedded default of the CLI.
 
-The initial box is pre-paved for a few boxes, its open frontier is split over the processes, and
-every task runs for at most ``SLICE_SECONDS`` before its own open frontier is split and re-queued,
-so long branches spread over all processes.  The paver is deterministic per box, so the solution
-boxes do not depend on the number of processes; records are sorted by :func:`sort_records`.
+Each system is paved by the tasks of the frontier policy the RQ workers use (jobs.frontier,
+default settings): a pre-pave of the initial box dealt into tasks, each task one time slice whose
+open frontier is dealt into new tasks, so long branches spread over all processes.  The paver is
+deterministic per box, so the solution boxes do not depend on the number of processes (nor on
+where the tasks ran); records are sorted by :func:`sort_records`.
 """
 
 from __future__ import annotations
@@ -19,67 +20,16 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from solver.classify import CHEAP_METHODS, BoxClass, Classifier
-from solver.io import (
-    coordinate_ranges,
-    q_bounds,
-    records_from_boxes,
-    result_document,
-    sort_records,
-)
-from solver.model import (
-    CONFIG,
-    FORWARD,
-    INVERSE,
-    Model,
-    build_system,
-    compile_mechanism,
-    load_mechanism,
-)
+from jobs.frontier import DEFAULT, stays_open
+from solver.classify import CHEAP_METHODS, Classifier
+from solver.io import records_from_boxes, result_document, sort_records
+from solver.model import Model, build_system, compile_mechanism, load_mechanism
 from solver.paver import Limits, solve_paver
 from solver.progress import Progress
+from solver.run import SPECS, SYSTEMS, classify_records, refine_record
 from solver.system import ExpandedSystem
 
-SPECS = {"config": CONFIG, "forward": FORWARD, "inverse": INVERSE}
-SYSTEMS = {
-    "config": ("config",),
-    "forward": ("forward",),
-    "inverse": ("inverse",),
-    "singular": ("forward", "inverse"),
-}
-PREPAVE_BOXES = 16
-SLICE_SECONDS = 2.0
-TASKS_PER_PROCESS = 2
-
 _worker: dict = {}
-
-
-def classify_records(classifier: Classifier, model: Model, records: list[dict]) -> list[dict]:
-    """The records with the classifications of their boxes: tests, candidates, confirmed,
-    witnesses (classified together, each exactly as it would be alone)."""
-    results = classifier.classify_many([q_bounds(model, r) for r in records])
-    return [_classified(r, c) for r, c in zip(records, results, strict=True)]
-
-
-def refine_record(classifier: Classifier, model: Model, record: dict, floor: float) -> list[dict]:
-    """Classified records of the box, ambiguous parts bisected down to width ``floor``."""
-    leaves = classifier.refine(*q_bounds(model, record), floor)
-    return [
-        _classified({**record, **coordinate_ranges(model, q_lo, q_hi)}, result)
-        for q_lo, q_hi, result in leaves
-    ]
-
-
-def _classified(record: dict, result: BoxClass) -> dict:
-    """A record with a box classification added."""
-    return {
-        **record,
-        "tests": dict(result.tests),
-        "candidates": [list(c) for c in result.candidates],
-        "confirmed": [list(c) for c in result.confirmed],
-        "witnesses": result.witnesses,
-        "stats": result.stats,
-    }
 
 
 def solve(
@@ -96,7 +46,7 @@ def solve(
     processes = processes or os.cpu_count() or 1
     with _executor(model, tuple(systems), sigma, False, processes) as executor:
         records, stats = _solve_systems(
-            executor, model, systems, sigma, limits or Limits(), processes, show_progress
+            executor, model, systems, sigma, limits or Limits(), show_progress
         )
     return sort_records(model, records), {
         **stats,
@@ -121,7 +71,7 @@ def classify(
     processes = processes or os.cpu_count() or 1
     with _executor(model, tuple(systems), sigma, True, processes) as executor:
         records, solve_stats = _solve_systems(
-            executor, model, systems, sigma, limits, processes, show_progress
+            executor, model, systems, sigma, limits, show_progress
         )
         records, classify_stats = _classify_records(
             executor, records, refine_floor, processes, show_progress, _deadline(started, limits)
@@ -149,10 +99,14 @@ def _init_worker(mechanism: dict, sources: tuple[str, ...], sigma: float, classi
 
 
 def _pave_task(
-    source: str, boxes: np.ndarray, sigma: float, limits: Limits
+    source: str, boxes: np.ndarray, sigma: float, first: bool, budget: int | None,
+    deadline: float | None
 ) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Pave boxes of one system in this process: solution boxes, open frontier, stats."""
-    result = _worker["pavers"][source].run(sigma, boxes, limits)
+    """Pave boxes of one system in this process, as the frontier policy limits the pre-pave
+    (``first``) or a slice from when the task starts (a ``time.monotonic()`` deadline, which
+    is system-wide); solution boxes, open frontier, stats."""
+    left = None if deadline is None else deadline - time.monotonic()
+    result = _worker["pavers"][source].run(sigma, boxes, DEFAULT.limits(first, budget, left))
     return result.solutions, result.frontier, result.stats.as_dict()
 
 
@@ -203,7 +157,6 @@ def _solve_systems(
     systems: dict[str, ExpandedSystem],
     sigma: float,
     limits: Limits,
-    processes: int,
     show_progress: bool,
 ) -> tuple[list[dict], dict]:
     """Records and stats of every system of a run (``seconds`` elapsed, ``cpu_seconds`` the
@@ -217,7 +170,7 @@ def _solve_systems(
         left = None if deadline is None else max(0.0, deadline - time.monotonic())
         solutions, open_boxes, stats = _pave(
             executor, source, system.initial_box, sigma,
-            Limits(max_boxes=limits.max_boxes, max_seconds=left), processes, progress
+            Limits(max_boxes=limits.max_boxes, max_seconds=left), progress
         )
         records += records_from_boxes(model, system, solutions)
         per_source[source] = {**stats, "solution_boxes": len(solutions), "open_boxes": open_boxes}
@@ -233,47 +186,36 @@ def _pave(
     box: np.ndarray,
     sigma: float,
     limits: Limits,
-    processes: int,
     progress: Progress,
 ) -> tuple[np.ndarray, int, dict]:
-    """Pave one box with time-sliced tasks: solution boxes, number of open boxes, summed stats.
+    """Pave one box with the tasks of the frontier policy (jobs.frontier, as the RQ workers do):
+    solution boxes, number of open boxes, summed stats.
 
-    ``running`` maps each task to the boxes it may still process, so the tasks together never
-    exceed ``limits.max_boxes``.
+    ``running`` maps each task to whether it is the pre-pave and its box budget, so the tasks
+    together never exceed ``limits.max_boxes``.
     """
     deadline = None if limits.max_seconds is None else time.monotonic() + limits.max_seconds
     totals: Counter = Counter()
     solutions = [np.empty((0, *box.shape))]
     open_boxes = 0
-    first = Limits(max_boxes=_min_defined(PREPAVE_BOXES * processes, limits.max_boxes),
-                   max_seconds=limits.max_seconds)
-    running = {executor.submit(_pave_task, source, box[None], sigma, first): first.max_boxes}
+    running = {executor.submit(_pave_task, source, box[None], sigma, True, limits.max_boxes,
+                               deadline): (True, limits.max_boxes)}
     while running:
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         for future in done:
-            del running[future]
+            prepave, budget = running.pop(future)
             found, frontier, stats = future.result()
             solutions.append(found)
             stats["cpu_seconds"] = stats.pop("seconds")
             totals.update(_numbers(stats))
-            if not len(frontier):
-                continue
-            parts = max(1, min(len(frontier), TASKS_PER_PROCESS * processes - len(running)))
-            spare = None
-            if limits.max_boxes is not None:
-                spare = limits.max_boxes - totals["boxes_processed"] - sum(running.values())
-                parts = min(parts, spare)
-            seconds = SLICE_SECONDS if deadline is None else deadline - time.monotonic()
-            if parts < 1 or seconds <= 0:
-                open_boxes += len(frontier)
-                continue
-            budget = Limits(
-                max_boxes=None if spare is None else spare // parts,
-                max_seconds=min(SLICE_SECONDS, seconds),
-            )
-            for part in np.array_split(frontier, parts):
-                task = executor.submit(_pave_task, source, part, sigma, budget)
-                running[task] = budget.max_boxes or 0
+            left = None if budget is None else max(0, budget - stats["boxes_processed"])
+            seconds = None if deadline is None else deadline - time.monotonic()
+            for part, share in DEFAULT.split(prepave, frontier, left):
+                if stays_open(share, seconds):
+                    open_boxes += len(part)
+                    continue
+                task = executor.submit(_pave_task, source, part, sigma, False, share, deadline)
+                running[task] = (False, share)
         found_so_far = sum(len(s) for s in solutions)
         progress.update(int(totals["boxes_processed"]), note=f"processed, {found_so_far} boxes")
     return np.concatenate(solutions), open_boxes, dict(totals)
@@ -335,8 +277,3 @@ def _numbers(stats: dict) -> dict:
     return {
         k: v for k, v in stats.items() if isinstance(v, int | float) and not isinstance(v, bool)
     }
-
-
-def _min_defined(a: int, b: int | None) -> int:
-    """The smaller of ``a`` and ``b``, ignoring an undefined ``b``."""
-    return a if b is None else min(a, b)
