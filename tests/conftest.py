@@ -12,6 +12,14 @@ import pytest
 from redis import Redis
 from service_support import free_port, start_redis
 
+from solver.compiled import warm
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile the numba contractors once, before any test or worker process needs them (a
+    fresh checkout would otherwise compile them in every process that starts at once)."""
+    warm()
+
 
 @pytest.fixture(scope="session")
 def redis_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
