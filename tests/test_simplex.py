@@ -33,14 +33,22 @@ def random_lp(seed: int, n: int = 12, m: int = 30, feasible: bool = True):
     return dense, (start, end, index, value), row_lo, row_hi, lo, hi
 
 
-def solve(csr, row_lo, row_hi, lo, hi, j: int, sense: float):
+def solve(csr, row_lo, row_hi, lo, hi, j: int, sense: float, start):
     """Run the compiled simplex; its status, point and row multipliers."""
     n, m = len(lo), len(row_lo)
     x, y = np.zeros(n), np.zeros(m)
     norms = simplex.row_norms(csr[0], csr[1], csr[3])
     status, _ = simplex.dual_simplex(*csr, norms, row_lo, row_hi, lo, hi, j, sense, lo.copy(),
-                                     simplex.new_state(n, m), x, y)
+                                     start, simplex.new_state(n, m), x, y)
     return status, x, y
+
+
+def starts(dense, row_lo, row_hi):
+    """Both start bases: the column bounds alone, and with the LP's equations."""
+    equations = np.flatnonzero(row_lo == row_hi)
+    n = dense.shape[1]
+    return (simplex.equation_basis(np.zeros((0, n)), equations[:0]),
+            simplex.equation_basis(dense[equations], equations))
 
 
 def lagrangian_bound(dense, row_lo, row_hi, lo, hi, c, y) -> float:
@@ -56,11 +64,14 @@ def lagrangian_bound(dense, row_lo, row_hi, lo, hi, c, y) -> float:
 
 
 @pytest.mark.parametrize("seed", range(40))
-def test_optimum_and_multipliers_match_highs_on_random_lps(seed: int) -> None:
+@pytest.mark.parametrize("with_equations", [False, True])
+def test_optimum_and_multipliers_match_highs_on_random_lps(seed: int,
+                                                           with_equations: bool) -> None:
     """Every ``min +-x_j`` of a feasible random LP: the same optimum as HiGHS (scipy), a point
     that satisfies the rows and the box, and multipliers whose weak-duality bound is the
     optimum (signs as their rows' active sides require)."""
     dense, csr, row_lo, row_hi, lo, hi = random_lp(seed)
+    start = starts(dense, row_lo, row_hi)[with_equations]
     bounds = list(zip(lo, hi, strict=True))
     a_ub = np.r_[dense[np.isfinite(row_hi)], -dense[np.isfinite(row_lo)]]
     b_ub = np.r_[row_hi[np.isfinite(row_hi)], -row_lo[np.isfinite(row_lo)]]
@@ -70,7 +81,7 @@ def test_optimum_and_multipliers_match_highs_on_random_lps(seed: int) -> None:
             c[j] = sense
             reference = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
             assert reference.status == 0
-            status, x, y = solve(csr, row_lo, row_hi, lo, hi, j, sense)
+            status, x, y = solve(csr, row_lo, row_hi, lo, hi, j, sense, start)
             assert status == simplex.OPTIMAL
             assert abs(sense * x[j] - reference.fun) < 1e-8
             assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
@@ -81,12 +92,13 @@ def test_optimum_and_multipliers_match_highs_on_random_lps(seed: int) -> None:
 
 @pytest.mark.parametrize("seed", range(20))
 def test_an_infeasible_lp_gets_a_ray_that_proves_it(seed: int) -> None:
-    """A row no point of the box reaches: "infeasible", and the ray's weak-duality bound of
-    ``min 0`` is positive (a Farkas certificate)."""
+    """A row no point of the box reaches: "infeasible" from either start, and the ray's
+    weak-duality bound of ``min 0`` is positive (a Farkas certificate)."""
     dense, csr, row_lo, row_hi, lo, hi = random_lp(seed, feasible=False)
-    status, _, y = solve(csr, row_lo, row_hi, lo, hi, 0, 1.0)
-    assert status == simplex.INFEASIBLE
-    assert lagrangian_bound(dense, row_lo, row_hi, lo, hi, np.zeros(len(lo)), y) > 0.0
+    for start in starts(dense, row_lo, row_hi):
+        status, _, y = solve(csr, row_lo, row_hi, lo, hi, 0, 1.0, start)
+        assert status == simplex.INFEASIBLE
+        assert lagrangian_bound(dense, row_lo, row_hi, lo, hi, np.zeros(len(lo)), y) > 0.0
 
 
 def shrunk_boxes(lp: LPShrink, boxes: list[tuple[np.ndarray, np.ndarray]]) -> list:

@@ -115,6 +115,7 @@ class LPShrink:
         self.x = np.zeros(s.n_x)
         self.y = np.zeros(self.n_row)
         self.state = simplex.new_state(s.n_x, self.n_row)
+        self.start_basis = simplex.equation_basis(s.A, np.arange(self.n_lin))
 
     def _relaxation_rows(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Set the tangent/secant and McCormick rows of the box, valid in exact arithmetic."""
@@ -185,7 +186,8 @@ class LPShrink:
         lo, hi = self.box
         status, _ = simplex.dual_simplex(self.start, self.end, self.index, self.value,
                                          self.norms, self.row_lo, self.row_hi, lo, hi, col,
-                                         sense, self.hint, self.state, self.x, self.y)
+                                         sense, self.hint, self.start_basis, self.state,
+                                         self.x, self.y)
         self.lps += 1
         self.seconds += time.perf_counter() - t0
         if status == simplex.OPTIMAL:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+import scipy.linalg
 
 OPTIMAL = 0
 INFEASIBLE = 1
@@ -48,29 +49,42 @@ def row_norms(row_start: np.ndarray, row_end: np.ndarray, value: np.ndarray) -> 
 def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
                  value: np.ndarray, norms: np.ndarray, row_lo: np.ndarray, row_hi: np.ndarray,
                  lo: np.ndarray, hi: np.ndarray, j: int, sense: float, hint: np.ndarray,
-                 state: tuple, x: np.ndarray, y: np.ndarray) -> tuple[int, int]:
-    """Minimise ``sense * x_j`` from a cold start; return ``(status, iterations)``.
+                 start: tuple, state: tuple, x: np.ndarray,
+                 y: np.ndarray) -> tuple[int, int]:
+    """Minimise ``sense * x_j`` from the ``start`` basis (see :func:`equation_basis`); return
+    ``(status, iterations)``.
 
     On ``OPTIMAL``, ``x`` holds the vertex, ``y`` the row multipliers (``y_i > 0``: row ``i``
     at its lower bound, ``< 0`` at its upper) and ``state`` (see :func:`new_state`) the optimal
     basis.  On ``INFEASIBLE``, ``y`` holds a dual ray
-    (row part; the column part is implied).  ``hint`` picks each free column's starting bound
-    (the one nearer to it).
+    (row part; the column part is implied).
+
+    The start basis holds the equations and column bounds; each column bound is put on the
+    side its multiplier's sign asks for, which makes the start dual feasible for any
+    objective (the equations' multipliers may have either sign); a column whose multiplier is
+    zero starts at the bound nearer to ``hint``.
     """
     H, basis, side, b, where = state
+    H0, basis0 = start
     n, m = len(lo), len(row_lo)
-    H[:] = 0.0
+    H[:] = H0
     where[:] = -1
     for p in range(n):
-        H[p, p] = 1.0
-        basis[p], where[p] = p, p
-        if lo[p] == hi[p]:
-            side[p], b[p] = 0.0, lo[p]
-        elif (p == j and sense > 0.0) or (p != j and hint[p] <= 0.5 * (lo[p] + hi[p])):
-            side[p], b[p] = 1.0, lo[p]
+        q = basis0[p]
+        basis[p], where[q] = q, p
+        lam = sense * H0[j, p]
+        if q >= n:
+            side[p], b[p] = 0.0, row_lo[q - n]
+        elif lo[q] == hi[q]:
+            side[p], b[p] = 0.0, lo[q]
+        elif lam > 0.0 or (lam == 0.0 and hint[q] <= 0.5 * (lo[q] + hi[q])):
+            side[p], b[p] = 1.0, lo[q]
         else:
-            side[p], b[p] = -1.0, hi[p]
-    x[:] = b
+            side[p], b[p] = -1.0, hi[q]
+    for c in range(n):
+        x[c] = 0.0
+        for p in range(n):
+            x[c] += H[c, p] * b[p]
     alpha = np.empty(n)
     lam = np.empty(n)
     for iteration in range(MAX_ITERATIONS):
@@ -124,6 +138,26 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
             x[c] += theta * H[c, r]
         _pivot(state, r, q, s, target, _fixed(lo, hi, row_lo, row_hi, q, n), alpha)
     return FAILED, MAX_ITERATIONS
+
+
+def equation_basis(A: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A start basis of the LP's equations (``A``, the LP's rows ``rows``) and column bounds:
+    a largest set of independent equations, each in the place of a column that QR with column
+    pivoting picks; ``(H0, basis0)`` for :func:`dual_simplex`.  No equations: the column
+    bounds alone."""
+    n_eq, n = A.shape
+    basis = np.arange(n)
+    G = np.eye(n)
+    if n_eq:
+        _, r_rows, pick = scipy.linalg.qr(A.T, pivoting=True, mode="economic")
+        diag = np.abs(np.diag(r_rows))
+        rank = int(np.sum(diag > 1e-9 * max(diag.max(initial=0.0), 1.0)))
+        pick = np.sort(pick[:rank])
+        _, _, cols = scipy.linalg.qr(A[pick], pivoting=True, mode="economic")
+        cols = cols[:rank]
+        basis[cols] = n + np.asarray(rows)[pick]
+        G[cols] = A[pick]
+    return np.linalg.inv(G), basis
 
 
 @numba.njit(cache=True)
