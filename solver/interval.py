@@ -88,39 +88,3 @@ def pad(magnitude: np.ndarray | float, n_ops: int) -> np.ndarray | float:
     products) from terms whose absolute values sum to ``magnitude``: ``gamma(n_ops) *
     magnitude``, plus ``n_ops * TINY`` for operations that underflow."""
     return gamma(n_ops) * magnitude + n_ops * TINY
-
-
-def outward(lo: np.ndarray, hi: np.ndarray, magnitude: np.ndarray | float = 0.0,
-            n_ops: int = 0):
-    """``[lo, hi]`` computed with ``n_ops`` rounded operations on terms of total magnitude
-    ``magnitude``, widened to a proven enclosure of the exact interval (one correctly rounded
-    operation, ``n_ops = 0``, needs only the last ulp)."""
-    return widen(lo, hi, pad(magnitude, n_ops) if n_ops else 0.0)
-
-
-def mul(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray):
-    """Proven enclosure of the interval product ``[a, b] * [c, d]`` (each corner product is
-    correctly rounded, so one ulp outward encloses it)."""
-    p = np.stack([a * c, a * d, b * c, b * d])
-    return widen(p.min(axis=0), p.max(axis=0))
-
-
-def sqrt_down(x: np.ndarray) -> np.ndarray:
-    """A lower bound of ``sqrt(max(x, 0))`` (IEEE sqrt is correctly rounded)."""
-    return np.maximum(down(np.sqrt(np.maximum(x, 0.0))), 0.0)
-
-
-def sqrt_up(x: np.ndarray) -> np.ndarray:
-    """An upper bound of ``sqrt(max(x, 0))``."""
-    return up(np.sqrt(np.maximum(x, 0.0)))
-
-
-def radius(lo: np.ndarray, hi: np.ndarray, mid: np.ndarray) -> np.ndarray:
-    """A radius ``r`` with ``[lo, hi]`` inside ``[mid - r, mid + r]`` in exact arithmetic."""
-    return np.maximum(up(hi - mid), up(mid - lo))
-
-
-def intersect(lo: np.ndarray, hi: np.ndarray, c_lo: np.ndarray, c_hi: np.ndarray):
-    """``[lo, hi]`` narrowed by candidate bounds; a NaN candidate (an ``inf - inf`` somewhere)
-    narrows nothing, so it can never cut off a solution."""
-    return np.fmax(lo, c_lo), np.fmin(hi, c_hi)
