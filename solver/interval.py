@@ -13,14 +13,16 @@ subtraction's own rounding cannot pull it back in.
 
 from __future__ import annotations
 
-import math
-
+import numba
 import numpy as np
 
 U = 2.0**-53
 TINY = np.finfo(float).tiny
+PHI = U * (1.0 + 2.0 * U)
+ETA = 2.0**-1074
 
 
+@numba.njit(cache=True)
 def gamma(n: int) -> float:
     """Higham's ``gamma_n = n u / (1 - n u)``, doubled to cover the rounding of the bound itself."""
     return 2.0 * n * U / (1.0 - n * U)
@@ -41,13 +43,44 @@ def up(x: np.ndarray | float) -> np.ndarray | float:
     return np.nextafter(x, np.inf)
 
 
-def sum_lower(terms: np.ndarray) -> float:
-    """A lower bound of the exact sum of the reals that ``terms`` approximate (each a product
-    or difference of two floats, so within ``u`` relative of its exact value)."""
-    n = terms.size
-    total = float(terms.sum())
-    error = gamma(n + 2) * float(np.abs(terms).sum()) + n * TINY
-    return math.nextafter(total - error, -math.inf)
+@numba.njit(cache=True)
+def succ(x: float) -> float:
+    """Compiled ``up`` of one float, without libm's ``nextafter`` call: ``x + max(ETA, PHI |x|)``
+    rounds to the float just above ``x`` (Rump, Zimmermann, Boldo, Melquiond, *Computing
+    predecessor and successor in rounding to nearest*, BIT 2009); near the subnormals, at
+    infinities and NaN, where that fails, ``nextafter`` itself."""
+    if not 1e-290 < abs(x) < np.inf:
+        return np.nextafter(x, np.inf)
+    return x + max(ETA, PHI * abs(x))
+
+
+@numba.njit(cache=True)
+def pred(x: float) -> float:
+    """Compiled ``down`` of one float (see :func:`succ`)."""
+    if not 1e-290 < abs(x) < np.inf:
+        return np.nextafter(x, -np.inf)
+    return x - max(ETA, PHI * abs(x))
+
+
+@numba.njit(cache=True)
+def maxnum(a: float, b: float) -> float:
+    """IEEE 754 ``maxNum``: the larger of two floats, a NaN operand ignored (so a NaN candidate
+    bound narrows nothing)."""
+    if b != b:
+        return a
+    if a != a:
+        return b
+    return max(a, b)
+
+
+@numba.njit(cache=True)
+def minnum(a: float, b: float) -> float:
+    """IEEE 754 ``minNum`` (see :func:`maxnum`)."""
+    if b != b:
+        return a
+    if a != a:
+        return b
+    return min(a, b)
 
 
 def pad(magnitude: np.ndarray | float, n_ops: int) -> np.ndarray | float:
@@ -55,39 +88,3 @@ def pad(magnitude: np.ndarray | float, n_ops: int) -> np.ndarray | float:
     products) from terms whose absolute values sum to ``magnitude``: ``gamma(n_ops) *
     magnitude``, plus ``n_ops * TINY`` for operations that underflow."""
     return gamma(n_ops) * magnitude + n_ops * TINY
-
-
-def outward(lo: np.ndarray, hi: np.ndarray, magnitude: np.ndarray | float = 0.0,
-            n_ops: int = 0):
-    """``[lo, hi]`` computed with ``n_ops`` rounded operations on terms of total magnitude
-    ``magnitude``, widened to a proven enclosure of the exact interval (one correctly rounded
-    operation, ``n_ops = 0``, needs only the last ulp)."""
-    return widen(lo, hi, pad(magnitude, n_ops) if n_ops else 0.0)
-
-
-def mul(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray):
-    """Proven enclosure of the interval product ``[a, b] * [c, d]`` (each corner product is
-    correctly rounded, so one ulp outward encloses it)."""
-    p = np.stack([a * c, a * d, b * c, b * d])
-    return widen(p.min(axis=0), p.max(axis=0))
-
-
-def sqrt_down(x: np.ndarray) -> np.ndarray:
-    """A lower bound of ``sqrt(max(x, 0))`` (IEEE sqrt is correctly rounded)."""
-    return np.maximum(down(np.sqrt(np.maximum(x, 0.0))), 0.0)
-
-
-def sqrt_up(x: np.ndarray) -> np.ndarray:
-    """An upper bound of ``sqrt(max(x, 0))``."""
-    return up(np.sqrt(np.maximum(x, 0.0)))
-
-
-def radius(lo: np.ndarray, hi: np.ndarray, mid: np.ndarray) -> np.ndarray:
-    """A radius ``r`` with ``[lo, hi]`` inside ``[mid - r, mid + r]`` in exact arithmetic."""
-    return np.maximum(up(hi - mid), up(mid - lo))
-
-
-def intersect(lo: np.ndarray, hi: np.ndarray, c_lo: np.ndarray, c_hi: np.ndarray):
-    """``[lo, hi]`` narrowed by candidate bounds; a NaN candidate (an ``inf - inf`` somewhere)
-    narrows nothing, so it can never cut off a solution."""
-    return np.fmax(lo, c_lo), np.fmin(hi, c_hi)

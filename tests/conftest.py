@@ -12,6 +12,14 @@ import pytest
 from redis import Redis
 from service_support import free_port, start_redis
 
+from solver.compiled import warm
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile the numba contractors once, before any test or worker process needs them (a
+    fresh checkout would otherwise compile them in every process that starts at once)."""
+    warm()
+
 
 @pytest.fixture(scope="session")
 def redis_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
@@ -71,7 +79,7 @@ def fleet_factory(tmp_path: Path) -> Iterator:
 @pytest.fixture
 def service_settings(redis_url: str):
     """Service settings for tests on an emptied database: short slices and leases, small fan-out."""
-    from service.config import Settings
+    from jobs.config import Settings
 
     Redis.from_url(redis_url).flushdb()
     return Settings(redis_url=redis_url, task_seconds=0.3, lease_seconds=1.5, prepave_boxes=8,

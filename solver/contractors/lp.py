@@ -1,12 +1,13 @@
 """The LP shrink (docs/theory.md §7): bound each y variable over the linear relaxation of a box.
 
-One HiGHS model per system is kept; per box the whole model (column bounds, the coefficients and
-right-hand sides of the relaxation rows) is passed anew, so a box's result depends on the box
-alone, and the LPs of one box (one per variable and sense) warm-start from each other.  Rows, in
-order: the linear equations ``A x = b``; per square ``x_k = x_i**2`` on ``[v, u]`` the tangents at
-``v`` and ``u`` and the secant; per product ``x_k = x_i x_j`` the four McCormick inequalities.
+Per box the relaxation rows are set anew from the box (so a box's result depends on the box
+alone) and every LP ``min +-x_j`` is solved by the compiled dual simplex
+(``solver.contractors.simplex``), cold from the column bounds; HiGHS gets the box's model only
+where that simplex fails.  Rows, in order: the linear equations ``A x = b``; per square
+``x_k = x_i**2`` on ``[v, u]`` the tangents at ``v`` and ``u`` and the secant; per product
+``x_k = x_i x_j`` the four McCormick inequalities.
 
-Rigour (nothing here trusts HiGHS's tolerances):
+Rigour (nothing here trusts either solver's tolerances):
 
 * the relaxation rows are valid in exact arithmetic: their constants are rounded outward and the
   one rounded coefficient (the secant's slope ``u + v``) has its error added to the row's bound;
@@ -15,8 +16,9 @@ Rigour (nothing here trusts HiGHS's tolerances):
   ``min c.x >= sum_i y_i beta_i + sum_j min_{x_j in [lo_j, hi_j]} (c - R^T y)_j x_j`` over the
   polytope, ``beta_i`` the row bound that the sign of ``y_i`` selects; the primal optimum is
   never used as a bound;
-* "infeasible" is accepted only when a Farkas ray from HiGHS, checked the same way (the bound of
-  ``min 0`` above zero), proves it; otherwise the box is kept and ``uncertified`` counts it.
+* "infeasible" is accepted only when a Farkas ray, checked the same way (the bound of ``min 0``
+  above zero), proves it; a simplex ray that does not is handed to HiGHS, and a HiGHS
+  "infeasible" without a proving ray keeps the box (``uncertified`` counts it).
 """
 
 from __future__ import annotations
@@ -26,9 +28,11 @@ import sys
 import time
 
 import highspy
+import numba
 import numpy as np
 
-from solver.interval import down, gamma, sum_lower, up
+from solver.contractors import simplex
+from solver.interval import TINY, down, gamma, pred, up
 from solver.system import ExpandedSystem
 
 GRID = 2.0**-32
@@ -70,6 +74,7 @@ class LPShrink:
         self.lps = 0
         self.seconds = 0.0
         self.uncertified = 0
+        self.fallbacks = 0
         h = _quiet_highs()
         h.setOptionValue("presolve", "off")
         h.setOptionValue("threads", 1)
@@ -88,8 +93,8 @@ class LPShrink:
         lengths = np.array([len(ix) for ix in index], dtype=np.int32)
         self.n_row = len(index)
         self.start = np.r_[0, np.cumsum(lengths)[:-1]].astype(np.int32)
+        self.end = np.cumsum(lengths).astype(np.int32)
         self.index = np.concatenate(index).astype(np.int32) if index else np.zeros(0, np.int32)
-        self.row_of = np.repeat(np.arange(self.n_row), lengths)
         self.col_terms = int(np.bincount(self.index, minlength=s.n_x).max(initial=0)) + 1
         lin = [s.A[r, ix] for r, ix in enumerate(index[: self.n_lin])]
         self.value = np.concatenate(lin + [np.ones(len(self.index) - sum(map(len, lin)))])
@@ -100,8 +105,6 @@ class LPShrink:
         self.pr_pos = base + 3 * np.arange(4 * len(s.products)).reshape(-1, 4)
         self.row_lo = np.r_[s.b, np.full(self.n_row - self.n_lin, -_INF)]
         self.row_hi = np.r_[s.b, np.full(self.n_row - self.n_lin, _INF)]
-        self.R = np.zeros((self.n_row, s.n_x))
-        self.abs_R = np.zeros_like(self.R)
         # |fl(d_j) - d_j| <= gamma(k + 1) (|c_j| + sum_i |R_ij y_i|) for k terms per column; the
         # doubled gamma also covers the rounding of that bound and of its product with |x_j|.
         self.d_gamma = 2.0 * gamma(self.col_terms + 2)
@@ -109,6 +112,10 @@ class LPShrink:
         self.cost = np.zeros(s.n_x)
         self.integrality = np.zeros(s.n_x, dtype=np.int32)
         self.cost_col = 0
+        self.x = np.zeros(s.n_x)
+        self.y = np.zeros(self.n_row)
+        self.state = simplex.new_state(s.n_x, self.n_row)
+        self.start_basis = simplex.equation_basis(s.A, np.arange(self.n_lin))
 
     def _relaxation_rows(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Set the tangent/secant and McCormick rows of the box, valid in exact arithmetic."""
@@ -140,18 +147,21 @@ class LPShrink:
             row_hi[r:] = np.stack([inf, inf, up(-(a * d)), up(-(b * c))], axis=1).ravel()
 
     def _pass_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Pass the LP of the box ``[lo, hi]``: bounds and relaxation rows.
+        """Set up the LP of the box ``[lo, hi]``: bounds and relaxation rows.
 
-        The whole model is passed anew so that its solution depends on the box alone, not on
-        the history of earlier boxes (which a chain of coefficient edits would carry along).
+        Everything is set anew from the box, so that its solutions depend on the box alone, not
+        on the history of earlier boxes.  HiGHS gets the model only if the compiled simplex
+        fails on one of the box's LPs.
         """
         self._relaxation_rows(lo, hi)
-        self.R[self.row_of, self.index] = self.value
-        np.abs(self.R, out=self.abs_R)
-        self.lo_finite = np.isfinite(self.row_lo)
-        self.hi_finite = np.isfinite(self.row_hi)
-        self.row_lo_0 = np.where(self.lo_finite, self.row_lo, 0.0)
-        self.row_hi_0 = np.where(self.hi_finite, self.row_hi, 0.0)
+        self.norms = simplex.row_norms(self.start, self.end, self.value)
+        self.box = (lo, hi)
+        self.hint = lo.copy()
+        self.highs_passed = False
+
+    def _pass_highs(self) -> None:
+        """Pass the box's current LP (bounds as shrunk so far) to HiGHS."""
+        lo, hi = self.box
         self.cost[:] = 0.0
         self.cost_col = 0
         s = self.system
@@ -160,11 +170,39 @@ class LPShrink:
                                   self.value, self.integrality)
         if status == highspy.HighsStatus.kError:
             raise RuntimeError(f"HiGHS refused the LP of a box: {status}")
+        self.highs_passed = True
+
+    def _set_bounds(self, j: int) -> None:
+        """Tell HiGHS (if it holds the box) of a shrunk bound of variable ``j``."""
+        if self.highs_passed:
+            lo, hi = self.box
+            self.h.changeColBounds(j, lo[j], hi[j])
 
     def _solve(self, col: int, sense: float) -> str:
         """Optimise ``sense * x_col``; return the model status ("optimal", "infeasible" or
-        "unknown")."""
+        "unknown").  The compiled simplex first; HiGHS where it fails or where its
+        "infeasible" comes without a checked Farkas ray."""
+        t0 = time.perf_counter()
+        lo, hi = self.box
+        status, _ = simplex.dual_simplex(self.start, self.end, self.index, self.value,
+                                         self.norms, self.row_lo, self.row_hi, lo, hi, col,
+                                         sense, self.hint, self.start_basis, self.state,
+                                         self.x, self.y)
+        self.lps += 1
+        self.seconds += time.perf_counter() - t0
+        if status == simplex.OPTIMAL:
+            self.hint[:] = self.x
+            return "optimal"
+        if status == simplex.INFEASIBLE and self._ray_proves_empty(self.y):
+            return "infeasible"
+        self.fallbacks += 1
+        return self._solve_highs(col, sense)
+
+    def _solve_highs(self, col: int, sense: float) -> str:
+        """Optimise ``sense * x_col`` with HiGHS; its point and duals replace the simplex's."""
         h = self.h
+        if not self.highs_passed:
+            self._pass_highs()
         if col != self.cost_col:
             h.changeColCost(self.cost_col, 0.0)
             self.cost_col = col
@@ -175,18 +213,21 @@ class LPShrink:
         self.lps += 1
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kOptimal:
+            solution = h.getSolution()
+            self.x[:] = np.fromiter(solution.col_value, float, self.system.n_x)
+            self.y[:] = np.fromiter(solution.row_dual, float, self.n_row)
             return "optimal"
         if status == highspy.HighsModelStatus.kInfeasible:
-            return "infeasible"
+            return "infeasible" if self._highs_ray_proves_empty() else "uncertified"
         return "unknown"
 
     def _point(self) -> np.ndarray:
         """The optimal point of the last LP (a hint: never used as a bound)."""
-        return np.fromiter(self.h.getSolution().col_value, float, self.system.n_x)
+        return self.x
 
     def _duals(self) -> np.ndarray:
         """The row multipliers of the last LP."""
-        return np.fromiter(self.h.getSolution().row_dual, float, self.n_row)
+        return self.y
 
     def safe_lower_bound(self, c: np.ndarray, y: np.ndarray, lo: np.ndarray,
                          hi: np.ndarray) -> float:
@@ -196,18 +237,18 @@ class LPShrink:
         A multiplier whose row bound is infinite on its side is dropped (any ``y`` gives a
         bound); ``d = c - R^T y`` is enclosed by its computed value plus a proven error bound.
         """
-        positive = y > 0
-        y = np.where(np.where(positive, self.lo_finite, self.hi_finite), y, 0.0)
-        y_beta = y * np.where(positive, self.row_lo_0, self.row_hi_0)
-        # elementwise sums, not BLAS: their order, hence their rounding, is fixed by the shapes
-        d = c - (self.R * y[:, None]).sum(axis=0)
-        d_error = self.d_gamma * (np.abs(c) + (self.abs_R * np.abs(y)[:, None]).sum(axis=0))
-        d_error += self.d_tiny
-        column = np.minimum(d * lo, d * hi)
-        return sum_lower(np.concatenate([y_beta, column, -d_error * np.maximum(-lo, hi)]))
+        return _safe_bound(self.start, self.end, self.index, self.value, self.row_lo,
+                           self.row_hi, c, y, lo, hi, self.d_gamma, self.d_tiny)
 
-    def _certified_infeasible(self, lo: np.ndarray, hi: np.ndarray) -> bool:
-        """Whether a dual ray proves the LP of the box infeasible (the primal simplex that found
+    def _ray_proves_empty(self, ray: np.ndarray) -> bool:
+        """Whether the row multipliers ``ray`` (either sign) prove the box's LP infeasible: the
+        proven lower bound of ``min 0`` over the relaxation is above zero."""
+        lo, hi = self.box
+        zero = np.zeros(self.system.n_x)
+        return any(self.safe_lower_bound(zero, sign * ray, lo, hi) > 0.0 for sign in (1.0, -1.0))
+
+    def _highs_ray_proves_empty(self) -> bool:
+        """Whether a dual ray from HiGHS proves the LP infeasible (the primal simplex that found
         it infeasible leaves no ray: the dual simplex is re-run from a cold start for one)."""
         h = self.h
         _, has_ray, ray = h.getDualRay()
@@ -218,11 +259,7 @@ class LPShrink:
             self.lps += 1
             _, has_ray, ray = h.getDualRay()
             h.setOptionValue("simplex_strategy", PRIMAL_SIMPLEX)
-        if not has_ray:
-            return False
-        ray = np.asarray(ray, dtype=float)
-        zero = np.zeros(self.system.n_x)
-        return any(self.safe_lower_bound(zero, sign * ray, lo, hi) > 0.0 for sign in (1.0, -1.0))
+        return has_ray and self._ray_proves_empty(np.asarray(ray, dtype=float))
 
     def shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float = 0.0,
                max_vars: int | None = None):
@@ -244,8 +281,8 @@ class LPShrink:
                     continue
                 status = self._solve(int(j), sense)
                 if status == "infeasible":
-                    if self._certified_infeasible(lo, hi):
-                        return None
+                    return None
+                if status == "uncertified":
                     self.uncertified += 1
                     continue
                 if status != "optimal":
@@ -266,12 +303,42 @@ class LPShrink:
                         return None
                     if new > lo[j]:
                         lo[j] = new
-                        self.h.changeColBounds(int(j), lo[j], hi[j])
+                        self._set_bounds(int(j))
                 else:
                     new = _outward_grid(-bound, -bound)[1]
                     if new < lo[j]:
                         return None
                     if new < hi[j]:
                         hi[j] = new
-                        self.h.changeColBounds(int(j), lo[j], hi[j])
+                        self._set_bounds(int(j))
         return lo, hi
+
+
+@numba.njit(cache=True)
+def _safe_bound(start: np.ndarray, end: np.ndarray, index: np.ndarray, value: np.ndarray,
+                row_lo: np.ndarray, row_hi: np.ndarray, c: np.ndarray, y: np.ndarray,
+                lo: np.ndarray, hi: np.ndarray, d_gamma: float, d_tiny: float) -> float:
+    """The Neumaier–Shcherbina bound of :meth:`LPShrink.safe_lower_bound`, compiled: ``R`` in
+    CSR form, every sum in a fixed order (its error bound holds for any order)."""
+    n, m = len(lo), len(row_lo)
+    d = c.copy()
+    d_abs = np.abs(c)
+    total = magnitude = 0.0
+    for i in range(m):
+        bound = row_lo[i] if y[i] > 0.0 else row_hi[i]
+        if y[i] == 0.0 or not np.isfinite(bound):
+            continue  # its row is unbounded on the side y_i selects: dropped
+        term = y[i] * bound
+        total += term
+        magnitude += abs(term)
+        for t in range(start[i], end[i]):
+            d[index[t]] -= value[t] * y[i]
+            d_abs[index[t]] += abs(value[t] * y[i])
+    for j in range(n):
+        error = d_gamma * d_abs[j] + d_tiny
+        column = min(d[j] * lo[j], d[j] * hi[j])
+        reach = -error * max(-lo[j], hi[j])
+        total += column + reach
+        magnitude += abs(column) + abs(reach)
+    terms = m + 2 * n
+    return pred(total - (gamma(terms + 2) * magnitude + terms * TINY))

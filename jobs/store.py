@@ -1,4 +1,4 @@
-"""Access to the Redis job store: jobs, tasks, leases, box records (key names in service.keys)."""
+"""Access to the Redis job store: jobs, tasks, leases, box records (key names in jobs.keys)."""
 
 from __future__ import annotations
 
@@ -6,86 +6,44 @@ import json
 import time
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 
-import numpy as np
-from redis import Redis, WatchError
+from redis import ConnectionPool, Redis, WatchError
 from rq import Queue
 from rq.job import Job
 
-from service import scripts
-from service.config import Settings
-from service.keys import ACTIVE, JOBS, JobKeys
-from service.metrics import observe_task
-from service.versions import encoded
-from service.wire import encode_boxes
-from worker.enqueue import enqueue_tasks
+from jobs import scripts
+from jobs.config import Settings
+from jobs.enqueue import enqueue_tasks
+from jobs.frontier import stays_open
+from jobs.histogram import observe_task
+from jobs.keys import ACTIVE, JOBS, JobKeys
+from jobs.schema import TERMINAL, Outcome, Task
+from jobs.trace import trace_entry, trace_tasks
+from jobs.versions import encoded
 
-TERMINAL = ("done", "failed", "cancelled", "truncated")
-
-
-@dataclass(frozen=True)
-class Task:
-    """A unit of work: boxes of one system to pave (processing at most ``budget`` boxes), and
-    solution boxes to classify."""
-
-    task_id: str
-    system: str
-    boxes: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
-    solutions: np.ndarray = field(default_factory=lambda: np.empty((0, 2, 0)))
-    budget: int = 0
-
-    def fields(self) -> dict[str, str | int]:
-        """The task's hash fields when it is registered."""
-        return {
-            "system": self.system,
-            "boxes": encode_boxes(self.boxes),
-            "solutions": encode_boxes(self.solutions),
-            "budget": self.budget,
-            "state": "queued",
-            "runs": 0,
-        }
-
-
-@dataclass(frozen=True)
-class BoxRecord:
-    """One stored box: its key (the stable order), its JSON record, its index values, its place
-    in the result's order and the summary counters it adds to (worker.records)."""
-
-    key: str
-    record: str
-    indexes: tuple[tuple[str, str], ...]
-    rank: str
-    tally: tuple[str, ...]
-
-
-@dataclass
-class Outcome:
-    """What a task run produced: its box records, the tasks it leaves, and counters; ``cut``
-    when it stopped before classifying all its boxes (the job then ends truncated); ``seconds``
-    its run time."""
-
-    records: list[BoxRecord] = field(default_factory=list)
-    children: list[Task] = field(default_factory=list)
-    found: int = 0
-    classified: int = 0
-    processed: int = 0
-    cut: bool = False
-    seconds: float = 0.0
+TRACED = ("state", "parent", "kind", "system")  # the task fields a commit reads
 
 
 def kept_children(children: list[Task], status: str | None,
                   deadline: str | None) -> list[Task]:
     """The children a commit registers: none unless the job runs, none past its deadline,
-    otherwise all but the ones that pave with no budget left."""
-    if status != "running" or (deadline is not None and time.time() >= float(deadline)):
+    otherwise all but the paving ones the frontier policy leaves open (no budget left)."""
+    if status != "running":
         return []
-    return [t for t in children if t.budget > 0 or not len(t.boxes)]
+    left = None if deadline is None else float(deadline) - time.time()
+    return [t for t in children if not stays_open(t.budget if t.kind == "solve" else None, left)]
 
 
 def connect(url: str) -> Redis:
     """A Redis client that answers with str (the store's own keys hold only text)."""
     return Redis.from_url(url, decode_responses=True)
+
+
+def bytes_client(redis: Redis) -> Redis:
+    """A client of the same server answering with bytes, as RQ needs (its jobs are pickled)."""
+    pool = redis.connection_pool
+    kwargs = {**pool.connection_kwargs, "decode_responses": False}
+    return Redis(connection_pool=ConnectionPool(connection_class=pool.connection_class, **kwargs))
 
 
 class JobStore:
@@ -94,7 +52,7 @@ class JobStore:
     def __init__(self, redis: Redis, settings: Settings):
         self.redis = redis
         self.settings = settings
-        self.queue = Queue(settings.queue, connection=redis)
+        self.queue = Queue(settings.queue, connection=bytes_client(redis))
         self._claim = redis.register_script(scripts.CLAIM)
         self._heartbeat = redis.register_script(scripts.HEARTBEAT)
         self._release = redis.register_script(scripts.RELEASE)
@@ -104,9 +62,9 @@ class JobStore:
     # jobs
 
     def create(self, job_id: str, fields: dict[str, str | int | float], tasks: list[Task]) -> str:
-        """Register a job and its first tasks and enqueue them, in one transaction; returns the
-        job's status (``done`` at once when the pre-pave left no task).  The job records this
-        process's library versions (service.versions): only matching workers run its tasks."""
+        """Register a queued job and its first tasks (at least one) and enqueue them, in one
+        transaction; returns the job's status.  The job records this process's library versions
+        (jobs.versions): only matching workers run its tasks."""
         keys = JobKeys(job_id)
         now = time.time()
         expire_at = int(now + self.settings.job_ttl)
@@ -117,15 +75,13 @@ class JobStore:
             "boxes_classified": 0,
             "boxes_processed": 0,
             **fields,
-            "status": "queued" if tasks else "done",
+            "status": "queued",
             "created_at": now,
             "expire_at": expire_at,
             "pending": len(tasks),
             "tasks_total": len(tasks),
             "versions": encoded(),
         }
-        if not tasks:
-            record["finished_at"] = now
         with self.redis.pipeline() as pipe:
             pipe.hset(keys.job, mapping=record)
             pipe.expireat(keys.job, expire_at)
@@ -133,8 +89,7 @@ class JobStore:
                 pipe.hset(keys.task(task.task_id), mapping=task.fields())
                 pipe.expireat(keys.task(task.task_id), expire_at)
             pipe.zadd(JOBS, {job_id: expire_at})
-            if tasks:
-                pipe.zadd(ACTIVE, {job_id: expire_at})
+            pipe.zadd(ACTIVE, {job_id: expire_at})
             enqueue_tasks(self.queue, self.settings, job_id, [t.task_id for t in tasks], pipe)
             pipe.execute()
         return record["status"]
@@ -177,13 +132,26 @@ class JobStore:
 
     def end(self, job_id: str, status: str, error: str = "") -> str:
         """Move a queued or running job to ``status``; returns the status it has afterwards."""
-        keys = JobKeys(job_id)
-        return self._end(keys=[keys.job, ACTIVE], args=[job_id, status, error])
+        after = self._end(keys=[JobKeys(job_id).job], args=[status, error])
+        if after == status:
+            self.redis.zrem(ACTIVE, job_id)
+        return after
 
     def active_jobs(self) -> list[str]:
-        """Ids of the jobs that still have pending tasks (an entry goes when its job expires)."""
+        """Ids of the jobs that may still have pending tasks, after dropping from the active set
+        the expired ones (by score, like RQ's registries) and the ones that have ended (whose
+        removal a dead process may have missed)."""
         self.redis.zremrangebyscore(ACTIVE, "-inf", time.time())
-        return self.redis.zrange(ACTIVE, 0, -1)
+        ids = self.redis.zrange(ACTIVE, 0, -1)
+        with self.redis.pipeline(transaction=False) as pipe:
+            for job_id in ids:
+                pipe.hget(JobKeys(job_id).job, "status")
+            statuses = pipe.execute()
+        ended = [job_id for job_id, status in zip(ids, statuses, strict=True)
+                 if status is None or status in TERMINAL]
+        if ended:
+            self.redis.zrem(ACTIVE, *ended)
+        return [job_id for job_id in ids if job_id not in ended]
 
     # tasks
 
@@ -235,37 +203,41 @@ class JobStore:
             while True:
                 try:
                     pipe.watch(keys.task(task_id), keys.lease(task_id), keys.job)
-                    if (pipe.hget(keys.task(task_id), "state") in (None, "done")
-                            or pipe.get(keys.lease(task_id)) != token):
+                    task = dict(zip(TRACED, pipe.hmget(keys.task(task_id), TRACED), strict=True))
+                    if task["state"] in (None, "done") or pipe.get(keys.lease(task_id)) != token:
                         return False
                     status, deadline = pipe.hmget(keys.job, "status", "deadline")
                     kept = kept_children(outcome.children, status, deadline)
                     head = json.dumps({
-                        "index": members,
+                        "index": list(members.values()),
                         "ranked": [f"{r.rank} {r.key}" for r in outcome.records],
                         "tally": tally,
-                        "children": [[keys.task(t.task_id),
-                                      [str(x) for kv in t.fields().items() for x in kv]]
+                        "children": [[str(x) for kv in t.fields().items() for x in kv]
                                      for t in kept],
                         "truncate": int(outcome.cut or len(kept) < len(outcome.children)),
                         "found": outcome.found,
                         "classified": outcome.classified,
                         "processed": outcome.processed,
+                        "trace": trace_entry(task, outcome, kept),
                     })
                     pipe.multi()
                     self._commit(
                         keys=[keys.job, keys.task(task_id), keys.running, keys.lease(task_id),
-                              keys.boxes, keys.order, ACTIVE, keys.result_order, keys.tally],
-                        args=[task_id, job_id, token, head, *boxes],
+                              keys.boxes, keys.order, keys.result_order, keys.tally, keys.trace,
+                              *members, *(keys.task(t.task_id) for t in kept)],
+                        args=[task_id, token, head, *boxes],
                         client=pipe,
                     )
                     enqueue_tasks(self.queue, self.settings, job_id,
                                   [t.task_id for t in kept], pipe)
                     observe_task(pipe, outcome.seconds)
-                    pipe.execute()
-                    return True
+                    _, _, pending = pipe.execute()[0]
+                    break
                 except WatchError:
                     continue
+        if pending <= 0:
+            self.redis.zrem(ACTIVE, job_id)
+        return True
 
     def reap(self, job_id: str) -> list[str]:
         """Re-queue the job's running tasks whose lease expired; returns their ids."""
@@ -355,8 +327,12 @@ class JobStore:
         records = self.redis.hmget(keys.boxes, box_keys) if box_keys else []
         return list(zip(box_keys, records, strict=True)), (box_keys[-1] if more else None)
 
+    def trace(self, job_id: str) -> list[dict]:
+        """The job's task runs (jobs.trace), in the order they started."""
+        return trace_tasks(self.redis.hgetall(JobKeys(job_id).trace))
+
     def tally(self, job_id: str) -> dict[str, str]:
-        """The job's summary counters (worker.records.tally)."""
+        """The job's summary counters (jobs.records.tally)."""
         return self.redis.hgetall(JobKeys(job_id).tally)
 
     def save_summary(self, job_id: str, summary: str) -> None:
