@@ -19,8 +19,11 @@ FIFO queue (RQ's), in the order their parents listed them. A runner (one worker 
 its own core) holds a task for its ``seconds``, plus ``overhead`` seconds of the worker's own
 per-task cost (dequeue, claim, reads, decode, the commit's round trips), then its commit
 spends ``redis_seconds`` inside Redis, which serves one command at a time (commits queue
-there). A ``prepave`` done in the API (main today: not a task of the trace) is a serial prefix;
-a trace task of kind ``prepave`` is simply the root. The tree is taken as recorded: paving
+there). The POST (which held the API's pre-pave before the job layer) is a serial prefix; a trace
+task of kind ``prepave`` is a root. A worker's first task of a job also compiles the job
+(its context, cached per process): the trace counts that in the task's seconds, so the model
+takes it out of the first task of each recorded worker and charges it to each runner's first
+task (``warmup``). The tree is taken as recorded: paving
 slices are time-bounded, so K changes neither the boxes nor the tasks, only who runs them.
 """
 
@@ -176,14 +179,21 @@ def measured_overhead(tasks: dict[str, Task]) -> float | None:
     return gaps[mid] if len(gaps) % 2 else (gaps[mid - 1] + gaps[mid]) / 2
 
 
-def first_gap(tasks: dict[str, Task], measured: dict, overhead: float) -> float:
-    """A recorded trace's warm-up: from the POST's answer (``posted_at``) to the first task's
-    start, less one overhead (the worker's compile of the job, when ``seconds`` leaves it
-    out); 0 without a record."""
-    if "posted_at" not in measured or not tasks:
+def estimated_warmup(tasks: dict[str, Task]) -> float:
+    """A worker's compile of a job (model, pavers, classifier), which the trace counts in the
+    first task each worker ran: the first pre-pave's seconds less the other pre-pave's (both
+    pave at most ``SINGMAP_PREPAVE_BOXES`` boxes); 0 without two pre-pave tasks."""
+    prepaves = sorted((t for t in tasks.values() if t.kind == "prepave"), key=lambda t: t.started)
+    if len(prepaves) < 2:
         return 0.0
-    first = min(t.started for t in tasks.values())
-    return max(0.0, first - measured["posted_at"] - overhead)
+    return max(0.0, prepaves[0].seconds - max(t.seconds for t in prepaves[1:]))
+
+
+def strip_warmup(tasks: dict[str, Task], workers: int, warmup: float) -> None:
+    """Take the warm-up out of the first ``workers`` tasks to start (the recorded run's first
+    task on each worker), so that the model adds it back per runner."""
+    for task in sorted(tasks.values(), key=lambda t: t.started)[:workers]:
+        task.seconds = max(0.0, task.seconds - warmup)
 
 
 def classification_tail(tasks: dict[str, Task], run: Run) -> float:
@@ -255,7 +265,8 @@ def run_simulate(args: argparse.Namespace) -> None:
     if redis_seconds is None:
         redis_seconds = measured.get("redis_seconds_per_task", 0.0)
     prepave = args.prepave if args.prepave is not None else measured.get("prepave_seconds", 0.0)
-    warmup = args.warmup if args.warmup is not None else first_gap(tasks, measured, overhead)
+    warmup = args.warmup if args.warmup is not None else estimated_warmup(tasks)
+    strip_warmup(tasks, measured.get("workers", 1), warmup)
     model = Model(overhead, redis_seconds, prepave, warmup)
     print(f"trace {args.trace} (job {document.get('job')})\n")
     print("\n".join(describe(tasks, model)) + "\n")
@@ -303,7 +314,7 @@ def run_record(args: argparse.Namespace) -> None:
         idle_redis = redis_command_seconds(stack)
         started = time.perf_counter()
         job_id = submit(client, mechanism, sigma=args.sigma)
-        posted, posted_at = time.perf_counter() - started, time.time()
+        posted = time.perf_counter() - started
         info = wait_job(client, job_id, 7200.0)
         wall = time.perf_counter() - started
         if info["status"] != "done":
@@ -311,7 +322,6 @@ def run_record(args: argparse.Namespace) -> None:
         trace = fetch(stack.url, job_id)
         redis = redis_command_seconds(stack) - idle_redis
     trace["measured"] = {"wall_seconds": wall, "workers": args.workers, "prepave_seconds": posted,
-                         "posted_at": posted_at,
                          "redis_seconds_per_task": redis / max(1, len(trace["tasks"])),
                          "mechanism": args.mechanism.name, "sigma": args.sigma}
     args.output.write_text(json.dumps(trace, indent=1))
@@ -333,10 +343,12 @@ def main() -> None:
                      "(default: measured from a 1-worker trace, else 0)")
     sim.add_argument("--redis-seconds", type=float, help="Redis seconds per task (default: "
                      "the recorded one, else 0)")
-    sim.add_argument("--prepave", type=float, help="seconds of the API's pre-pave before the "
-                     "first task (default: the recorded POST's, else 0)")
-    sim.add_argument("--warmup", type=float, help="extra seconds of a runner's first task "
-                     "(default: a recorded trace's wait from the POST to its first task)")
+    sim.add_argument("--prepave", type=float, help="seconds before the first task is ready: "
+                     "the POST, which held the API's pre-pave before the job layer (default: "
+                     "the recorded POST's, else 0)")
+    sim.add_argument("--warmup", type=float, help="extra seconds of a runner's first task of "
+                     "the job, taken out of the recorded first task of each worker (default: "
+                     "the first pre-pave's seconds less the other's)")
     get = modes.add_parser("fetch", help="write a job's trace from a running API to a file")
     get.add_argument("url")
     get.add_argument("job")

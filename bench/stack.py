@@ -22,7 +22,7 @@ from pathlib import Path
 
 import httpx
 
-SINGMAP = shlex.split(os.environ.get("SINGMAP_CMD", "")) or [sys.executable, "-m", "solver.cli"]
+SINGMAP = shlex.split(os.environ.get("SINGMAP_CMD", "")) or [sys.executable, "-m", "singmap"]
 ROOT = Path(__file__).resolve().parent.parent
 ENDED = ("done", "failed", "cancelled", "truncated")
 START_SECONDS = 60.0

@@ -15,9 +15,11 @@ from fleet_sim import (  # noqa: E402
     Model,
     classification_tail,
     critical_path,
+    estimated_warmup,
     load_trace,
     measured_overhead,
     simulate,
+    strip_warmup,
     total_work,
 )
 
@@ -126,3 +128,19 @@ def test_classification_tail_counts_classify_tasks_only():
     run = simulate(tasks, 2, Model())
     assert run.makespan == pytest.approx(4.0)
     assert classification_tail(tasks, run) == pytest.approx(2.0)
+
+
+def test_warmup_estimated_from_the_two_prepaves_and_moved_to_each_runner():
+    tasks = load_trace({"tasks": [
+        {"task": "forward", "parent": None, "kind": "prepave", "seconds": 3.0, "started": 0.0,
+         "children": ["forward.0"]},
+        {"task": "inverse", "parent": None, "kind": "prepave", "seconds": 1.0, "started": 3.1,
+         "children": []},
+        {"task": "forward.0", "parent": "forward", "kind": "solve", "seconds": 5.0,
+         "started": 4.2, "children": []}]})
+    assert estimated_warmup(tasks) == pytest.approx(2.0)
+    strip_warmup(tasks, 1, 2.0)
+    assert tasks["forward"].seconds == pytest.approx(1.0)
+    # 1 runner: the recorded 9 s again; 2 runners: both pay the warm-up
+    assert wall(tasks, 1, warmup=2.0) == pytest.approx(9.0)
+    assert wall(tasks, 2, warmup=2.0) == pytest.approx(8.0)
