@@ -302,31 +302,35 @@ def run_fetch(args: argparse.Namespace) -> None:
 def run_record(args: argparse.Namespace) -> None:
     """``record``: run one job on a private stack of K workers, write its trace with the
     measured wall time, the POST's seconds and Redis's command time per task."""
+    import os
     import tempfile
     import time
 
-    from stack import Stack, redis_command_seconds, submit, wait_job
+    from stack import Stack, group_cpu_seconds, redis_command_seconds, submit, wait_job
 
     mechanism = json.loads(args.mechanism.read_text())
     with tempfile.TemporaryDirectory() as tmp, Stack(Path(tmp), args.workers) as stack, \
             stack.client(timeout=600.0) as client:
         time.sleep(2.0)  # let the workers import and connect, as a running fleet would be
         idle_redis = redis_command_seconds(stack)
+        idle_cpu, load = group_cpu_seconds(stack.pool.pid), os.getloadavg()[0]
         started = time.perf_counter()
         job_id = submit(client, mechanism, sigma=args.sigma)
         posted = time.perf_counter() - started
         info = wait_job(client, job_id, 7200.0)
         wall = time.perf_counter() - started
+        cpu = group_cpu_seconds(stack.pool.pid) - idle_cpu
         if info["status"] != "done":
             sys.exit(f"fleet_sim: job {job_id} ended {info['status']}: {info.get('error')}")
         trace = fetch(stack.url, job_id)
         redis = redis_command_seconds(stack) - idle_redis
     trace["measured"] = {"wall_seconds": wall, "workers": args.workers, "prepave_seconds": posted,
                          "redis_seconds_per_task": redis / max(1, len(trace["tasks"])),
+                         "worker_cpu_seconds": cpu, "load_average": load,
                          "mechanism": args.mechanism.name, "sigma": args.sigma}
     args.output.write_text(json.dumps(trace, indent=1))
-    print(f"fleet_sim: wrote {args.output} ({len(trace['tasks'])} tasks, wall {wall:.1f} s)",
-          file=sys.stderr)
+    print(f"fleet_sim: wrote {args.output} ({len(trace['tasks'])} tasks, wall {wall:.1f} s, "
+          f"worker CPU {cpu:.1f} s, load average {load:.1f} before)", file=sys.stderr)
 
 
 def main() -> None:

@@ -185,6 +185,17 @@ def redis_command_seconds(stack: Stack) -> float:
     return sum(entry["usec"] for entry in stats.values()) / 1e6
 
 
+def group_cpu_seconds(pgid: int) -> float:
+    """User + system CPU seconds of the live processes of a process group (from /proc)."""
+    ticks = 0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError):
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[2]) == pgid:
+                ticks += int(fields[11]) + int(fields[12])
+    return ticks / os.sysconf("SC_CLK_TCK")
+
+
 def exit_on_sigterm() -> None:
     """Make SIGTERM exit through ``finally`` blocks, so a stopped benchmark kills its stack."""
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
