@@ -4,10 +4,11 @@
 
 Starts a private stack (bench/stack.py: redis-server, ``serve``, and ``worker --processes K``,
 default K = 0: workers run on other runners, so they take no CPU from the API here), submits
-``--jobs`` copies of the mechanism at once (one connection each) while one client polls
-``GET /v1/jobs/{id}`` of a job submitted before the burst, back to back, until the last POST
-has answered. Every job is then cancelled and removed (DELETE twice). Goals (issue 15): POST
-p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per burst and the medians.
+``--jobs`` copies of the mechanism at once (one connection each) while ``--pollers`` clients
+(default 4) poll ``GET /v1/jobs/{id}`` of a job submitted before the burst, back to back, until
+the last POST has answered. Every job is then cancelled and removed (DELETE twice). Goals
+(issue 15): POST p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per burst and the
+medians.
 """
 
 from __future__ import annotations
@@ -54,17 +55,18 @@ async def poll(client: httpx.AsyncClient, job_id: str, done: asyncio.Event) -> l
     return seconds
 
 
-async def burst(url: str, body: dict, jobs: int, probe_id: str) -> tuple[list, list[float]]:
-    """Send ``jobs`` POSTs at once while polling ``probe_id``; the POSTs' (seconds, status, id)
-    and the GETs' seconds."""
+async def burst(url: str, body: dict, jobs: int, probe_id: str,
+                pollers: int) -> tuple[list, list[float]]:
+    """Send ``jobs`` POSTs at once while ``pollers`` clients poll ``probe_id``; the POSTs'
+    (seconds, status, id) and the GETs' seconds."""
     limits = httpx.Limits(max_connections=jobs, max_keepalive_connections=jobs)
     async with (httpx.AsyncClient(base_url=url, timeout=TIMEOUT, limits=limits) as posts,
                 httpx.AsyncClient(base_url=url, timeout=TIMEOUT) as gets):
         done = asyncio.Event()
-        poller = asyncio.create_task(poll(gets, probe_id, done))
+        polling = [asyncio.create_task(poll(gets, probe_id, done)) for _ in range(pollers)]
         answers = await asyncio.gather(*(post(posts, body) for _ in range(jobs)))
         done.set()
-        return answers, await poller
+        return answers, [seconds for task in polling for seconds in await task]
 
 
 def remove(client: httpx.Client, job_ids: list[str]) -> None:
@@ -83,6 +85,7 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=50)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--workers", type=int, default=0)
+    parser.add_argument("--pollers", type=int, default=4, help="clients polling the status")
     args = parser.parse_args()
     exit_on_sigterm()
     mechanism = json.loads(args.mechanism.read_text())
@@ -99,7 +102,7 @@ def main() -> None:
         for run in range(1, args.repeat + 1):
             probe = submit(client, mechanism, sigma=args.sigma)
             started = time.perf_counter()
-            answers, gets = asyncio.run(burst(stack.url, body, args.jobs, probe))
+            answers, gets = asyncio.run(burst(stack.url, body, args.jobs, probe, args.pollers))
             elapsed = time.perf_counter() - started
             remove(client, [probe, *(job_id for *_, job_id in answers if job_id)])
             posts = [seconds for seconds, *_ in answers]
