@@ -7,19 +7,15 @@ import copy
 import json
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 
 NAN = ("NaN", "Infinity", "-Infinity")  # the JSON parser's non-finite literals
 MARK = "@@RAW@@"  # a string replaced, once encoded, by a raw JSON token
 
-FOURBAR = {
-    "name": "fourbar",
-    "variables": [
-        {"name": "t1", "kind": "angle", "role": "input"},
-        {"name": "t2", "kind": "angle", "role": "passive"},
-        {"name": "t3", "kind": "angle", "role": "output"},
-    ],
-    "equations": ["2*cos(t1) + 4*cos(t2) = 4 + 3*cos(t3)", "2*sin(t1) + 4*sin(t2) = 3*sin(t3)"],
-}
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+FOURBAR = json.loads((EXAMPLES / "fourbar.json").read_text())
+SLIDER_LINKAGE = json.loads((EXAMPLES / "linkages" / "slider_crank.json").read_text())
+FIVEBAR_LINKAGE = json.loads((EXAMPLES / "linkages" / "fivebar.json").read_text())
 SLIDER = {  # a real variable with a range, in the equation format
     "name": "slider",
     "variables": [
@@ -28,66 +24,6 @@ SLIDER = {  # a real variable with a range, in the equation format
         {"name": "s", "kind": "real", "range": [0, 4], "role": "output"},
     ],
     "equations": ["cos(t) + 2.5*cos(b) - s", "sin(t) + 2.5*sin(b)"],
-}
-SLIDER_LINKAGE = {
-    "format": "linkage",
-    "name": "slider-crank",
-    "bodies": [
-        {"name": "ground", "points": {"O": [0, 0]}},
-        {"name": "crank", "points": {"B": [1, 0]}},
-        {"name": "rod", "points": {"C": [2.5, 0]}},
-        {"name": "slider"},
-    ],
-    "joints": [
-        {"name": "t", "type": "R", "bodies": ["ground", "crank"], "at": ["O", [0, 0]],
-         "actuated": True},
-        {"name": "b", "type": "R", "bodies": ["crank", "rod"], "at": ["B", [0, 0]]},
-        {"name": "c", "type": "R", "bodies": ["rod", "slider"], "at": ["C", [0, 0]]},
-        {"name": "s", "type": "P", "bodies": ["ground", "slider"], "at": ["O", [0, 0]],
-         "axis": [1, 0], "range": [0, 4]},
-    ],
-    "output": {"joints": ["s"]},
-}
-FIVEBAR_LINKAGE = {
-    "format": "linkage",
-    "name": "fivebar",
-    "bodies": [
-        {"name": "ground", "points": {"A1": [0, 0], "A2": [2, 0]}},
-        {"name": "prox1", "points": {"B1": [1.5, 0]}},
-        {"name": "dist1", "points": {"P": [2, 0]}},
-        {"name": "prox2", "points": {"B2": [1.5, 0]}},
-        {"name": "dist2", "points": {"P": [2, 0]}},
-    ],
-    "joints": [
-        {"name": "tA1", "type": "R", "bodies": ["ground", "prox1"], "at": ["A1", [0, 0]],
-         "actuated": True},
-        {"name": "tB1", "type": "R", "bodies": ["prox1", "dist1"], "at": ["B1", [0, 0]]},
-        {"name": "tA2", "type": "R", "bodies": ["ground", "prox2"], "at": ["A2", [0, 0]],
-         "actuated": True},
-        {"name": "tB2", "type": "R", "bodies": ["prox2", "dist2"], "at": ["B2", [0, 0]]},
-        {"name": "tP", "type": "R", "bodies": ["dist1", "dist2"], "at": ["P", "P"]},
-    ],
-    "output": {"body": "dist1", "point": "P"},
-}
-RSSR = {
-    "format": "linkage",
-    "name": "rssr",
-    "space": "3d",
-    "bodies": [
-        {"name": "ground", "points": {"A": [0, 0, 0], "D": [2, 3, 0]}},
-        {"name": "crank", "points": {"B": [1, 0, 0]}},
-        {"name": "coupler", "points": {"B": [0, 0, 0], "C": [3.5, 0, 0]}},
-        {"name": "rocker", "points": {"C": [0, 0, 2]}},
-    ],
-    "joints": [
-        {"name": "t", "type": "R", "bodies": ["ground", "crank"], "at": ["A", [0, 0, 0]],
-         "axis": [0, 0, 1], "actuated": True},
-        {"name": "B", "type": "S", "bodies": ["crank", "coupler"], "at": ["B", "B"]},
-        {"name": "C", "type": "S", "bodies": ["coupler", "rocker"], "at": ["C", "C"]},
-        {"name": "psi", "type": "R", "bodies": ["ground", "rocker"], "at": ["D", [0, 0, 0]],
-         "axis": [1, 0, 0]},
-    ],
-    "output": {"joints": ["psi"]},
 }
 
 

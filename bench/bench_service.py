@@ -33,6 +33,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
+from stack import group_cpu_seconds
 
 from jobs import pipeline
 from jobs.config import Settings
@@ -67,17 +68,6 @@ def wait_for(url: str) -> None:
         if time.monotonic() > deadline:
             raise TimeoutError(url)
         time.sleep(0.1)
-
-
-def group_cpu_seconds(pgid: int) -> float:
-    """User + system CPU seconds of the live processes of a process group (from /proc)."""
-    ticks = 0
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        with contextlib.suppress(OSError):
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            if int(fields[2]) == pgid:
-                ticks += int(fields[11]) + int(fields[12])
-    return ticks / os.sysconf("SC_CLK_TCK")
 
 
 @contextlib.contextmanager
