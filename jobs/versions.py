@@ -1,7 +1,8 @@
 """The library versions a job's boxes depend on, for fleet consistency (docs/service.md).
 
-The paver is deterministic on one build of numpy/BLAS/LAPACK and HiGHS; another build may round
-differently (a BLAS kernel, a LAPACK SVD, a HiGHS pivot) and give other boxes.  A job records the
+The paver is deterministic on one build of numpy/BLAS/LAPACK, numba and HiGHS; another build may
+round differently (a BLAS kernel, a LAPACK SVD, numba's generated code, a HiGHS pivot) and give
+other boxes.  A job records the
 versions of the process that created it, and a worker whose versions differ leaves its tasks to
 a worker whose versions match (worker.tasks).
 """
@@ -17,12 +18,15 @@ import numpy as np
 
 @cache
 def versions() -> dict[str, str]:
-    """This process's singmap, numpy, scipy, highspy (the HiGHS build it bundles) and numpy's
-    BLAS and LAPACK (plus the BLAS kernels in use, when threadpoolctl is installed)."""
+    """This process's singmap, numpy, scipy, numba, llvmlite, highspy (the HiGHS build it
+    bundles) and numpy's BLAS and LAPACK (plus the BLAS kernels in use, when threadpoolctl is
+    installed)."""
     found = {
         "singmap": version("singmap"),
         "numpy": np.__version__,
         "scipy": version("scipy"),
+        "numba": version("numba"),
+        "llvmlite": version("llvmlite"),
         "highspy": version("highspy"),
     }
     build = np.show_config(mode="dicts")["Build Dependencies"]

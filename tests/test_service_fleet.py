@@ -16,7 +16,8 @@ REFUSAL = "not running its tasks here"
 
 def test_versions_name_the_libraries_and_compare() -> None:
     found = versions()
-    assert {"singmap", "numpy", "scipy", "highspy", "blas", "lapack"} <= found.keys()
+    assert {"singmap", "numpy", "scipy", "numba", "llvmlite", "highspy", "blas",
+            "lapack"} <= found.keys()
     assert all(isinstance(v, str) and v for v in found.values())
     assert differences(found) == {}
     assert differences({**found, "numpy": "0.0"}) == {"numpy": ("0.0", found["numpy"])}
