@@ -8,9 +8,16 @@ complete.
 
 from __future__ import annotations
 
+import ctypes
 from functools import cache
 
+import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from scipy.linalg import cython_lapack
 from scipy.linalg.lapack import get_lapack_funcs
 
 from solver.classes import Class, class_of_matrix
@@ -27,46 +34,119 @@ STALL_RESIDUAL = 1e-5
 EPS = float(np.finfo(float).eps)
 
 
+def _address(name: str) -> int:
+    """The address of a LAPACK routine of scipy's build (scipy.linalg.cython_lapack)."""
+    capsule = cython_lapack.__pyx_capi__[name]
+    get_name = ctypes.pythonapi.PyCapsule_GetName
+    get_name.restype, get_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
+    get_pointer = ctypes.pythonapi.PyCapsule_GetPointer
+    get_pointer.restype, get_pointer.argtypes = ctypes.c_void_p, [ctypes.py_object,
+                                                                 ctypes.c_char_p]
+    return get_pointer(capsule, get_name(capsule))
+
+
+DGELSY = _address("dgelsy")
+
+
+@intrinsic
+def _call(typingctx, address, arguments):
+    """Call the routine at ``address`` (an integer) with a tuple of addresses, each passed as a
+    pointer: a call through a run-time address keeps the caller cacheable on disk."""
+    def codegen(context, builder, signature, args):
+        """Emit the indirect call."""
+        pointer = ir.IntType(8).as_pointer()
+        values = cgutils.unpack_tuple(builder, args[1])
+        routine = ir.FunctionType(ir.VoidType(), [pointer] * len(values))
+        target = builder.inttoptr(args[0], routine.as_pointer())
+        builder.call(target, [builder.inttoptr(v, pointer) for v in values])
+        return context.get_dummy_value()
+    return types.void(address, arguments), codegen
+
+
 @cache
-def _gelsy(m: int, n: int) -> tuple:
-    """LAPACK dgelsy and its optimal workspace size for ``m x n`` systems with one right side."""
-    gelsy, gelsy_lwork = get_lapack_funcs(("gelsy", "gelsy_lwork"), dtype=np.float64)
+def _workspace(m: int, n: int) -> int:
+    """dgelsy's optimal workspace size for ``m x n`` systems with one right side."""
+    gelsy_lwork = get_lapack_funcs(("gelsy_lwork",), dtype=np.float64)[0]
     work, info = gelsy_lwork(m, n, 1, EPS)
     if info != 0:
         raise ValueError(f"dgelsy workspace query failed for {m} x {n} (info {info})")
-    return gelsy, int(work)
+    return int(work)
+
+
+@numba.njit(cache=True)
+def _step(J: np.ndarray, F: np.ndarray, work: np.ndarray, address: int) -> np.ndarray:
+    """The minimal-norm least-squares solution ``s`` of ``J s = -F`` by LAPACK dgelsy
+    (complete orthogonal factorisation, rcond = machine epsilon), as ``scipy.linalg.lstsq(J,
+    -F, lapack_driver="gelsy")`` gives it; ``address`` is dgelsy's (``DGELSY``)."""
+    m, n = J.shape
+    a = np.asfortranarray(J)
+    rhs = np.zeros(max(m, n))
+    rhs[:m] = -F
+    pivots = np.zeros(n, np.int32)
+    ints = np.array([m, n, 1, m, max(m, n), 0, len(work), 0], np.int32)
+    rcond = np.array([EPS])
+    at = ints.ctypes.data
+    _call(address, (at, at + 4, at + 8, a.ctypes.data, at + 12, rhs.ctypes.data, at + 16,
+                    pivots.ctypes.data, rcond.ctypes.data, at + 20, work.ctypes.data, at + 24,
+                    at + 28))
+    if ints[7] < 0:
+        raise ValueError("dgelsy rejected an argument")
+    return rhs[:n].copy()
 
 
 def min_norm_step(J: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """The minimal-norm least-squares solution ``s`` of ``J s = -F`` by dgelsy (complete
-    orthogonal factorisation, rcond = machine epsilon), as ``scipy.linalg.lstsq(J, -F,
-    lapack_driver="gelsy")`` gives it; called directly, because on these small systems the
-    checks and workspace query of ``lstsq`` cost more than the factorisation."""
+    """The minimal-norm least-squares solution ``s`` of ``J s = -F`` (see :func:`_step`)."""
     m, n = J.shape
-    gelsy, lwork = _gelsy(m, n)
-    rhs = np.zeros(max(m, n))
-    rhs[:m] = -F
-    _, x, _, _, info = gelsy(J, rhs, np.zeros((n, 1), np.int32), EPS, lwork, False, False)
-    if info < 0:
-        raise ValueError(f"dgelsy rejected argument {-info}")
-    return x[:n]
+    return _step(np.ascontiguousarray(J, float), np.asarray(F, float),
+                 np.zeros(_workspace(m, n)), DGELSY)
+
+
+@numba.njit(cache=True)
+def _gauss_newton(A, b, squares, products, x, iterations, work, address):
+    """The iterations of :func:`gauss_newton`, compiled (the residual and Jacobian of an
+    ``ExpandedSystem``: linear rows, then squares, then products)."""
+    n_lin, n_sq, n_pr = len(b), len(squares), len(products)
+    m = n_lin + n_sq + n_pr
+    F = np.empty(m)
+    for k in range(iterations):
+        for r in range(n_lin):
+            total = 0.0
+            for j in range(len(x)):
+                total += A[r, j] * x[j]
+            F[r] = total - b[r]
+        for t in range(n_sq):
+            F[n_lin + t] = x[squares[t, 0]] - x[squares[t, 1]] ** 2
+        for t in range(n_pr):
+            F[n_lin + n_sq + t] = x[products[t, 0]] - x[products[t, 1]] * x[products[t, 2]]
+        residual = np.max(np.abs(F)) if m else 0.0
+        if residual < 1e-13 or (k >= STALL_ITERATIONS and residual > STALL_RESIDUAL):
+            break
+        J = np.zeros((m, len(x)))
+        J[:n_lin] = A
+        for t in range(n_sq):
+            J[n_lin + t, squares[t, 0]] = 1.0
+            J[n_lin + t, squares[t, 1]] -= 2.0 * x[squares[t, 1]]
+        for t in range(n_pr):
+            row = n_lin + n_sq + t
+            J[row, products[t, 0]] = 1.0
+            J[row, products[t, 1]] -= x[products[t, 2]]
+            J[row, products[t, 2]] -= x[products[t, 1]]
+        step = _step(J, F, work, address)
+        x += step
+        if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
+            break
+    return x
 
 
 def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
     """Minimal-norm Gauss-Newton iterations on the system's equations from ``x`` (complete
     orthogonal factorisation, LAPACK gelsy); gives up early on a run that is not converging."""
-    x = x.copy()
-    for k in range(iterations):
-        F = system.residual(x)
-        r = np.max(np.abs(F), initial=0.0)
-        if r < 1e-13 or (k >= STALL_ITERATIONS and r > STALL_RESIDUAL):
-            break
-        J = system.jacobian(x)
-        step = min_norm_step(J, F)
-        x += step
-        if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
-            break
-    return x
+    m = system.A.shape[0] + len(system.squares) + len(system.products)
+    return _gauss_newton(np.ascontiguousarray(system.A, float), np.asarray(system.b, float),
+                         system.squares.reshape(-1, 2).astype(np.int64),
+                         system.products.reshape(-1, 3).astype(np.int64),
+                         np.array(x, dtype=float), iterations,
+                         np.zeros(_workspace(m, system.n_x)), DGELSY)
 
 
 def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
