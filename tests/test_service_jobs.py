@@ -51,11 +51,12 @@ def test_refined_job_equals_pipeline(client, fleet):
 
 def test_many_tasks_over_two_workers_equal_pipeline(client, fleet):
     fleet.start(2)
-    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    # sigma 0.2: both systems keep a frontier after the 8-box pre-pave, whatever the speed
+    job_id = submit(client, mechanism("arm2r"), sigma=0.2, classify=False)
     info = wait_until(client, job_id)
     assert info["status"] == "done", info
     assert info["progress"]["tasks_done"] > 8
-    records, _ = pipeline.solve(model_of("arm2r"), "singular", sigma=0.5, processes=1)
+    records, _ = pipeline.solve(model_of("arm2r"), "singular", sigma=0.2, processes=1)
     assert box_set(all_boxes(client, job_id, limit=37)) == box_set(records)
     assert info["progress"]["boxes_found"] == len(records)
 

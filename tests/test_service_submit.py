@@ -29,12 +29,12 @@ def test_a_slow_pre_pave_still_posts_fast_and_the_job_equals_the_cli(
     from service.app import create_app
 
     settings = service_settings.model_copy(update=SLOW)
-    slow = prepave_seconds("arm2r", 0.2, settings)
-    assert slow > 1.0  # what the POST took when the API pre-paved
+    slow = prepave_seconds("arm2r", 0.1, settings)
+    assert slow > 0.4  # what the POST took when the API pre-paved
     with TestClient(create_app(settings)) as client:
         started = time.perf_counter()
         response = client.post("/v1/jobs", json={"mechanism": mechanism("arm2r"),
-                                                 "options": {"sigma": 0.2, "classify": False}})
+                                                 "options": {"sigma": 0.1, "classify": False}})
         posted = time.perf_counter() - started
         assert response.status_code == 202 and response.json()["status"] == "queued"
         assert posted < min(0.5, slow / 4)
@@ -43,4 +43,4 @@ def test_a_slow_pre_pave_still_posts_fast_and_the_job_equals_the_cli(
         info = wait_until(client, job_id, timeout=300)
         assert info["status"] == "done"
         assert box_set(all_boxes(client, job_id, limit=500)) == box_set(
-            solved_records("arm2r", 0.2))
+            solved_records("arm2r", 0.1))

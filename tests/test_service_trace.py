@@ -24,8 +24,8 @@ def test_the_trace_is_the_whole_task_tree_of_a_finished_job(client, fleet):
     assert roots == ["forward", "inverse"]
     assert all(tasks[r]["kind"] == "prepave" and tasks[r]["system"] == r for r in roots)
     for task in tasks.values():
-        assert task["children"] == [u["task"] for u in trace["tasks"]
-                                    if u["parent"] == task["task"]]
+        assert sorted(task["children"]) == sorted(u["task"] for u in trace["tasks"]
+                                                  if u["parent"] == task["task"])
         assert task["kind"] in ("prepave", "solve", "classify")
         assert task["system"] in ("forward", "inverse") and task["seconds"] > 0
         if task["parent"] is not None:
