@@ -33,18 +33,22 @@ def mechanism_invalid(err: MechanismError) -> RequestValidationError:
 
 def json_safe(value: object) -> object:
     """``value`` with every NaN or infinite float as its text (``"nan"``, ``"inf"``), which JSON
-    has no number for."""
+    has no number for, and every lone surrogate in a string (or key) as its escape
+    (``"\\ud800"``), which UTF-8 cannot encode."""
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
+    if isinstance(value, str):
+        return value.encode("utf-8", "backslashreplace").decode("utf-8")
     if isinstance(value, dict):
-        return {key: json_safe(item) for key, item in value.items()}
+        return {json_safe(key): json_safe(item) for key, item in value.items()}
     if isinstance(value, list | tuple):
         return [json_safe(item) for item in value]
     return value
 
 
 async def validation_failed(_request: Request, err: RequestValidationError) -> JSONResponse:
-    """The 422 answer of a request that fails validation (its echoed input may hold NaN)."""
+    """The 422 answer of a request that fails validation (its echoed input may hold NaN or a
+    lone surrogate)."""
     return JSONResponse({"detail": json_safe(jsonable_encoder(err.errors()))}, status_code=422)
 
 

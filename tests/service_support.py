@@ -6,7 +6,10 @@ import json
 import shutil
 import socket
 import subprocess
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -48,6 +51,26 @@ def start_redis(port: int, workdir: Path, *options: str) -> subprocess.Popen:
                 server.kill()
                 raise
             time.sleep(0.05)
+
+
+@contextmanager
+def served(app) -> Iterator[str]:
+    """The app on a free local port (uvicorn in a thread): its URL."""
+    import uvicorn
+
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not server.started:
+        assert time.monotonic() < deadline and thread.is_alive()
+        time.sleep(0.05)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(10)
 
 
 def mechanism(name: str) -> dict:

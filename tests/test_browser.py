@@ -4,7 +4,6 @@ Playwright, with every request off this machine refused (the pages must work off
 from __future__ import annotations
 
 import shutil
-import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -14,7 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 from result_support import RI_IO, RO_II, fourbar_result_file, record
-from service_support import mechanism, wait_until
+from service_support import mechanism, served, wait_until
 
 from singmap.cli import main
 
@@ -116,27 +115,6 @@ def test_the_viewer_page_works_offline(offline, tmp_path):
         title = page.evaluate("document.getElementById('plot')._fullLayout.scene.zaxis.title.text")
         assert title == "cos(t3)" and len(traces(page)) == 3
     assert refused == []
-
-
-@contextmanager
-def served(app) -> Iterator[str]:
-    """The app on a free local port (uvicorn in a thread) for the browser."""
-    import uvicorn
-    from service_support import free_port
-
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not server.started:
-        assert time.monotonic() < deadline and thread.is_alive()
-        time.sleep(0.05)
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(10)
 
 
 @pytest.fixture

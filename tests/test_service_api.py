@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import http.client
 import json
+from urllib.parse import urlsplit
 
 import pytest
 from fastapi.testclient import TestClient
-from service_support import free_port, mechanism, submit
+from service_support import free_port, mechanism, served, submit
 
 from jobs.schema import BoxRecord, Outcome
 from service.app import create_app
@@ -83,6 +85,25 @@ def test_nan_in_the_mechanism_is_422(client):
                                                     '"role": "output", "range": [NaN, 1]')
     [error] = detail(post_raw(client, f'{{"mechanism": {mech}}}'))
     assert error["loc"][:3] == ["body", "mechanism", "variables"]
+
+
+@pytest.mark.parametrize(("body", "loc"), [
+    (b'{"mechanism": "\\ud800"}', ["body", "mechanism"]),
+    (b'{"mechanism": {}, "options": {"sigma": "\\udfff"}}', ["body", "options", "sigma"]),
+    (b'{"mechanism": {}, "\\ud800": 1}', ["body"]),  # an unreadable key
+])
+def test_a_lone_surrogate_is_422_and_the_connection_lives_on(service_settings, body, loc):
+    with served(create_app(service_settings)) as url:
+        connection = http.client.HTTPConnection(urlsplit(url).netloc, timeout=10)
+        connection.request("POST", "/v1/jobs", body=body,
+                           headers={"content-type": "application/json"})
+        answer = connection.getresponse()
+        [error] = json.loads(answer.read())["detail"]
+        assert answer.status == 422 and error["loc"] == loc
+        sock = connection.sock
+        connection.request("GET", "/healthz")  # the same keep-alive connection
+        assert connection.getresponse().status == 200 and connection.sock is sock
+        connection.close()
 
 
 def test_server_limits_are_the_default_and_the_maximum(client, service_settings):
