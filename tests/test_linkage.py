@@ -4,6 +4,7 @@ classes at known singular configurations, sections, and the user errors."""
 
 import copy
 import json
+import math
 from math import pi
 from pathlib import Path
 
@@ -484,6 +485,42 @@ def test_user_errors_name_the_field(name, edit, field, words):
 def test_spatial_user_errors_name_the_field(name, edit, field, words):
     err = error(edited(name, edit))
     assert err.field == field and words in err.message
+
+
+def set_at(path: tuple, value: object):
+    """An edit setting the item at ``path`` (keys and indices) of a document to ``value``."""
+    def edit(doc: dict) -> None:
+        """Walk to the item's parent and set it."""
+        for key in path[:-1]:
+            doc = doc[key]
+        doc[path[-1]] = value
+    return edit
+
+
+@pytest.mark.parametrize(("name", "path", "value", "field"), [
+    ("slider_crank", ("bodies", 1, "points", "B", 0), math.nan, "bodies[1].points.B[0]"),
+    ("slider_crank", ("bodies", 1, "points", "B", 1), math.inf, "bodies[1].points.B[1]"),
+    ("slider_crank", ("joints", 0, "at", 1, 0), math.nan, "joints[0].at[1][0]"),
+    ("slider_crank", ("joints", 0, "at", 1, 1), -math.inf, "joints[0].at[1][1]"),
+    ("slider_crank", ("joints", 3, "axis", 0), math.nan, "joints[3].axis[0]"),
+    ("slider_crank", ("bodies", 2, "points", "C", 0), 10**400, "bodies[2].points.C[0]"),
+    ("rssr", ("bodies", 1, "points", "B", 2), math.nan, "bodies[1].points.B[2]"),
+    ("fivebar", ("output", "point"), [2, math.inf], "output.point[1]"),
+])
+def test_a_non_finite_number_is_refused_at_its_field(name, path, value, field):
+    err = error(edited(name, set_at(path, value)))
+    assert (err.field, err.message) == (field, "the number must be finite (not NaN, ±Infinity "
+                                               "or beyond ±1.8e308)")
+
+
+def test_build_refuses_a_nan_coordinate(tmp_path, capsys):
+    path = tmp_path / "nan.json"
+    path.write_text(json.dumps(edited("slider_crank", set_at(("bodies", 1, "points", "B"),
+                                                             [math.nan, 0]))))
+    assert main(["build", str(path), "-o", str(tmp_path / "m.json")]) == 2
+    assert capsys.readouterr().err.startswith("singmap: error: bodies[1].points.B[0]: the "
+                                              "number must be finite")
+    assert not (tmp_path / "m.json").exists()
 
 
 def test_a_spatial_loop_of_revolute_joints_is_refused():

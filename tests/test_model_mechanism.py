@@ -92,8 +92,11 @@ BAD = {
     "empty variables": (set_top("variables", []), "variables", "empty"),
     "empty range": (set_var(0, range=[1, 1]), "variables[0].range", "empty range"),
     "inverted range": (set_var(0, range=[2, 1]), "variables[0].range", "inverted range"),
-    "infinite range": (set_var(1, range=[-math.inf, 4]), "variables[1].range", "finite"),
-    "nan range": (set_var(1, range=[math.nan, 4]), "variables[1].range", "finite"),
+    "infinite range": (set_var(1, range=[-math.inf, 4]), "variables[1].range[0]", "finite"),
+    "nan range": (set_var(1, range=[math.nan, 4]), "variables[1].range[0]", "finite"),
+    "nan value": (set_var(2, value=math.nan), "variables[2].value", "finite"),
+    "infinite value": (set_var(0, range=None, value=math.inf), "variables[0].value", "finite"),
+    "huge integer bound": (set_var(0, range=[0, 10**400]), "variables[0].range[1]", "finite"),
     "short range": (set_var(1, range=[1]), "variables[1].range[1]", "required"),
     "missing real range": (set_var(0, range=None), "variables[0].range", "needs a finite range"),
     "angle range outside": (set_var(2, range=[-4, 3]), "variables[2].range", "one turn"),
@@ -165,7 +168,7 @@ def test_json_infinity_is_rejected(tmp_path):
     path.write_text(json.dumps(d).replace("[-4, 4]", "[-Infinity, 4]", 1))
     with pytest.raises(MechanismError) as info:
         load_mechanism(str(path))
-    assert info.value.field == "variables[0].range"
+    assert info.value.field == "variables[0].range[0]"
 
 
 def test_missing_file_and_non_object(tmp_path):

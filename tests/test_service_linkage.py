@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 from service_support import mechanism
 
 from service.models import FIVEBAR_LINKAGE
@@ -31,3 +33,15 @@ def test_the_openapi_example_is_the_five_bar_of_the_examples():
                if key != "description"}
     assert example == FIVEBAR_LINKAGE
     assert load_mechanism(FIVEBAR_LINKAGE).name == "fivebar"
+
+
+def test_a_nan_point_coordinate_is_422_naming_the_linkage_field(client):
+    doc = mechanism("linkages/slider_crank")
+    doc["bodies"][1]["points"]["B"] = ["NAN", 0]
+    text = json.dumps({"mechanism": doc}).replace('"NAN"', "NaN")
+    response = client.post("/v1/jobs", content=text.encode(),
+                           headers={"content-type": "application/json"})
+    assert response.status_code == 422, response.text
+    [error] = response.json()["detail"]
+    assert error["loc"] == ["body", "mechanism", "bodies", 1, "points", "B", 0]
+    assert "must be finite" in error["msg"]

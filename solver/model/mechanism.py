@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -24,13 +25,18 @@ ANGLE_TOLERANCE = 1e-9
 TWO_PI = 2.0 * math.pi
 MAX_REAL = 1e6  # |bound| of a real variable: beyond it the LP relaxations lose their precision
 ROLES = ("output", "input", "passive")
+BRANCH = "|"  # a pydantic loc part starting with it is a union's branch tag, not a field
 
 
 def constant(value: object) -> float:
-    """A number given as a JSON number or as a constant expression such as ``"pi/2"``."""
+    """A finite number given as a JSON number or as a constant expression such as ``"pi/2"``;
+    ValueError for anything else (NaN, ±Infinity, an integer too large for a float)."""
     if isinstance(value, bool):
         raise ValueError("a number, not a boolean")
     if isinstance(value, int | float):
+        if not abs(value) <= sys.float_info.max:  # NaN, ±Infinity, or an int beyond the floats
+            raise ValueError("the number must be finite (not NaN, ±Infinity or beyond "
+                             "±1.8e308)")
         return float(value)
     if not isinstance(value, str):
         raise ValueError("a number or a constant expression such as \"pi/2\"")
@@ -85,12 +91,11 @@ class Variable(BaseModel):
 
     @model_validator(mode="after")
     def _check_range(self) -> Variable:
-        """Finite, non-empty ranges; angle ranges at most one turn; reals bounded."""
+        """Non-empty ranges (numbers are finite already); angle ranges at most one turn; reals
+        bounded."""
         if self.value is not None:
             if self.range is not None:
                 raise MechanismError("value", "give either a range or a value, not both")
-            if not math.isfinite(self.value):
-                raise MechanismError("value", "the value must be finite")
             if self.kind == "angle" and abs(self.value) > math.pi + ANGLE_TOLERANCE:
                 raise MechanismError("value", "an angle value must be in [-pi, pi]")
             if abs(self.value) > MAX_REAL:
@@ -101,8 +106,6 @@ class Variable(BaseModel):
                 raise MechanismError("range", "a real variable needs a finite range [lo, hi]")
             return self
         lo, hi = self.range
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            raise MechanismError("range", "the range must be finite")
         if lo > hi:
             raise MechanismError("range", f"inverted range [{lo:g}, {hi:g}]")
         if max(abs(lo), abs(hi)) > MAX_REAL:
@@ -244,9 +247,12 @@ def _parse(field: str, parser, text: str, symbols: Symbols):
 
 
 def _path(loc: tuple, field: str = "") -> str:
-    """A pydantic location plus a sub-field as ``variables[2].range``."""
+    """A pydantic location plus a sub-field as ``variables[2].range`` (union branch tags
+    left out)."""
     path = ""
     for part in (*loc, *([field] if field else [])):
+        if str(part).startswith(BRANCH):
+            continue
         if isinstance(part, int):
             path += f"[{part}]"
         elif str(part).startswith("["):

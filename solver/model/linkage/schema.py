@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
-from solver.model.mechanism import ANGLE_TOLERANCE, TWO_PI, MechanismError, Number
+from solver.model.mechanism import ANGLE_TOLERANCE, BRANCH, TWO_PI, MechanismError, Number
 
 GROUND = "ground"
 PLANE_COORDINATES = ("x", "y", "phi")
@@ -18,9 +18,27 @@ DIMENSION = {"plane": 2, "3d": 3, "sphere": 3}
 NAME = r"^[A-Za-z_][A-Za-z0-9_]*$"
 
 
-Vector = tuple[Number, Number] | tuple[Number, Number, Number]
+def _vector_kind(value: object) -> str:
+    """Which branch of a vector ``value`` is: 2 coordinates, or 3 (also for anything else)."""
+    return f"{BRANCH}2" if isinstance(value, list | tuple) and len(value) == 2 else f"{BRANCH}3"
+
+
+Vector = Annotated[Annotated[tuple[Number, Number], Tag(f"{BRANCH}2")]
+                   | Annotated[tuple[Number, Number, Number], Tag(f"{BRANCH}3")],
+                   Discriminator(_vector_kind)]
+"""Coordinates in the plane or in space (the space's dimension is checked by the Linkage);
+errors are located at the coordinate."""
 Name = Annotated[str, Field(pattern=NAME, max_length=26)]
-PointRef = Name | Vector
+
+
+def _point_kind(value: object) -> str:
+    """Which branch of a point reference ``value`` is: a point's name or coordinates."""
+    return f"{BRANCH}name" if isinstance(value, str) else f"{BRANCH}coordinates"
+
+
+PointRef = Annotated[Annotated[Name, Tag(f"{BRANCH}name")]
+                     | Annotated[Vector, Tag(f"{BRANCH}coordinates")], Discriminator(_point_kind)]
+"""A point's name on the body, or its coordinates (errors are located at the reference)."""
 
 
 class Body(BaseModel):
