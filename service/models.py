@@ -50,9 +50,11 @@ SIGMA_RANGE = (1e-6, 1e3)
 
 class JobOptions(BaseModel):
     """How to solve: the box size and the limits that end a job early as ``truncated``; floats
-    are finite and bounded, and a limit left out is the server's (its largest allowed value)."""
+    are finite and bounded, and a limit left out is the server's (its largest allowed value).
+    Types are strict: a float takes a number (an integer too), a bool only true or false, an
+    integer only an integer (no strings, no booleans as numbers)."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
     sigma: float = Field(0.1, ge=SIGMA_RANGE[0], le=SIGMA_RANGE[1],
                          description="Solution boxes are narrower than sigma.")

@@ -449,6 +449,10 @@ def edited(name: str, edit) -> dict:
      "joints[0].range", "at most one turn"),
     ("fourbar", lambda d: d["joints"][0].update(value=200, unit="deg"), "joints[0].value",
      "inside [-pi, pi]"),
+    ("fourbar", lambda d: d["joints"][0].update(actuated="yes"), "joints[0].actuated",
+     "valid boolean"),
+    ("fourbar", lambda d: d["joints"][0].update(actuated=1), "joints[0].actuated",
+     "valid boolean"),
 ])
 def test_user_errors_name_the_field(name, edit, field, words):
     err = error(edited(name, edit))

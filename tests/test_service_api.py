@@ -55,6 +55,28 @@ def test_sigma_must_be_within_its_bounds(client, sigma):
     assert error["loc"] == ["body", "options", "sigma"] and "than or equal to" in error["msg"]
 
 
+@pytest.mark.parametrize(("options", "field"), [
+    ({"sigma": True}, "sigma"),
+    ({"sigma": "0.1"}, "sigma"),
+    ({"classify": "yes"}, "classify"),
+    ({"classify": 1}, "classify"),
+    ({"max_boxes": True}, "max_boxes"),
+    ({"max_boxes": 5.0}, "max_boxes"),
+    ({"max_seconds": "10"}, "max_seconds"),
+    ({"refine_floor": True}, "refine_floor"),
+])
+def test_options_are_not_coerced_from_other_types(client, options, field):
+    [error] = detail(client.post("/v1/jobs", json={"mechanism": mechanism("fourbar"),
+                                                   "options": options}))
+    assert error["loc"] == ["body", "options", field]
+
+
+def test_an_integer_is_a_float_option(client):
+    job_id = submit(client, mechanism("fourbar"), sigma=1, max_seconds=60)
+    options = client.get(f"/v1/jobs/{job_id}").json()["options"]
+    assert (options["sigma"], options["max_seconds"]) == (1.0, 60.0)
+
+
 def post_raw(client, text: str):
     """POST a request body given as JSON text (which may hold NaN and Infinity)."""
     return client.post("/v1/jobs", content=text.encode(),

@@ -45,3 +45,12 @@ def test_a_nan_point_coordinate_is_422_naming_the_linkage_field(client):
     [error] = response.json()["detail"]
     assert error["loc"] == ["body", "mechanism", "bodies", 1, "points", "B", 0]
     assert "must be finite" in error["msg"]
+
+
+def test_an_actuated_yes_is_422(client):
+    doc = mechanism("linkages/slider_crank")
+    doc["joints"][0]["actuated"] = "yes"
+    response = client.post("/v1/jobs", json={"mechanism": doc})
+    assert response.status_code == 422, response.text
+    [error] = response.json()["detail"]
+    assert error["loc"] == ["body", "mechanism", "joints", 0, "actuated"]

@@ -5,7 +5,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    StrictBool,
+    Tag,
+    model_validator,
+)
 
 from solver.model.mechanism import ANGLE_TOLERANCE, BRANCH, TWO_PI, MechanismError, Number
 
@@ -71,7 +79,7 @@ class Joint(BaseModel):
     at: tuple[PointRef | None, PointRef | None] | None = None
     axis: Vector | None = None
     axis2: Vector | None = None
-    actuated: bool = False
+    actuated: StrictBool = False  # true or false, not 1 or "yes"
     range: tuple[Number, Number] | None = None
     value: Number | None = None
     unit: Literal["rad", "deg"] = "rad"
