@@ -12,6 +12,7 @@ import json
 import time
 from typing import Annotated
 
+from anyio import CapacityLimiter, to_thread
 from fastapi import APIRouter, Depends, FastAPI, HTTPException, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse, StreamingResponse
@@ -25,6 +26,7 @@ from jobs.schema import TERMINAL
 from jobs.split import first_tasks
 from jobs.store import JobStore, connect
 from service.access import RequestLog, configure_logging
+from service.checks import MechanismChecks
 from service.errors import answers, mechanism_invalid, validation_failed
 from service.limits import bounded
 from service.metrics import add_metrics
@@ -43,13 +45,15 @@ from service.views import WITH_BOXES, job_info, result_stream
 from solver.classes import TYPES, as_class
 from solver.export import csv_lines
 from solver.model import MechanismError
-from solver.run import checked_model
 
 router = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
+SUBMISSION_THREADS = 4
+"""Threads a burst of submissions may use (checks and job writes); the rest of the thread pool
+stays free for the status reads and other requests."""
 
 
-def get_store(request: Request) -> JobStore:
-    """The app's job store."""
+async def get_store(request: Request) -> JobStore:
+    """The app's job store (async: no I/O, so no hop to the thread pool)."""
     return request.app.state.store
 
 
@@ -76,18 +80,23 @@ def class_value(text: str, name: str) -> str:
 
 @router.post("/jobs", status_code=202, response_model=JobAccepted,
              responses=answers(401, 413, 503))
-def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
-    """Validate and compile the mechanism and queue the job's first tasks (a worker pre-paves
-    each system and deals its frontier): no solver work in the request."""
+async def submit(body: JobRequest, request: Request, response: Response,
+                 store: Store) -> JobAccepted:
+    """Validate and compile the mechanism (once per distinct mechanism: service.checks) and
+    queue the job's first tasks (a worker pre-paves each system and deals its frontier): no
+    solver work in the request, and none on the event loop."""
     received = time.time()
     options = bounded(body.options, store.settings)
-    try:
-        model = checked_model(body.mechanism, "singular")
-    except MechanismError as err:
-        raise mechanism_invalid(err) from None
+    checks: MechanismChecks = request.app.state.checks
+    key, outcome = checks.cached(body.mechanism)
+    if outcome is None:
+        outcome = await to_thread.run_sync(checks.compute, key, body.mechanism,
+                                           limiter=request.app.state.submissions)
+    if isinstance(outcome, MechanismError):
+        raise mechanism_invalid(outcome)
     job_id = new_job_id()
     fields = {
-        "name": model.mechanism.name,
+        "name": outcome,
         "mechanism": json.dumps(body.mechanism),
         "options": options.model_dump_json(),
         "sigma": options.sigma,
@@ -97,7 +106,9 @@ def submit(body: JobRequest, response: Response, store: Store) -> JobAccepted:
     }
     if options.refine_floor is not None:
         fields["refine_floor"] = options.refine_floor
-    status = store.create(job_id, fields, first_tasks("singular", options.max_boxes))
+    status = await to_thread.run_sync(store.create, job_id, fields,
+                                      first_tasks("singular", options.max_boxes),
+                                      limiter=request.app.state.submissions)
     response.headers["Location"] = f"/v1/jobs/{job_id}"
     return JobAccepted(id=job_id, status=status)
 
@@ -222,6 +233,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.store = JobStore(connect(settings.redis_url), settings)
+    app.state.checks = MechanismChecks("singular")
+    app.state.submissions = CapacityLimiter(SUBMISSION_THREADS)
     app.include_router(router)
 
     @app.get("/", response_class=HTMLResponse, dependencies=[Depends(require_token)])

@@ -12,11 +12,12 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 bearer = HTTPBearer(auto_error=False, description="Set when the server has SINGMAP_API_TOKEN.")
 
 
-def require_token(
+async def require_token(
     request: Request,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)],
 ) -> None:
-    """Raise 401 unless the server has no token or the request carries it as a bearer token."""
+    """Raise 401 unless the server has no token or the request carries it as a bearer token
+    (async: no I/O, so no hop to the thread pool)."""
     token = request.app.state.settings.api_token
     if token is None:
         return
