@@ -54,3 +54,12 @@ def test_an_actuated_yes_is_422(client):
     assert response.status_code == 422, response.text
     [error] = response.json()["detail"]
     assert error["loc"] == ["body", "mechanism", "joints", 0, "actuated"]
+
+
+def test_a_bad_output_value_is_422_at_the_linkage_field(client):
+    doc = {**FIVEBAR_LINKAGE, "output": {**FIVEBAR_LINKAGE["output"], "values": {"x": 2e6}}}
+    response = client.post("/v1/jobs", json={"mechanism": doc})
+    assert response.status_code == 422, response.text
+    [error] = response.json()["detail"]
+    assert error["loc"] == ["body", "mechanism", "output", "values", "x"]
+    assert "at most 1e+06" in error["msg"]

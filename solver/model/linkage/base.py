@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from solver.model.linkage.schema import Linkage
 from solver.model.mechanism import MechanismError
 
 OUTPUT_PAD = 1e-9
+DERIVED_FIELD = re.compile(r"variables\[(\d+)\]\.(range|value)(.*)")
 
 
 class Derivation:
@@ -19,17 +21,39 @@ class Derivation:
         self.variables: list[dict[str, Any]] = []
         self.equations: list[str] = []
         self.sources: list[str] = []
+        self.provenance: list[dict[str, str]] = []  # per variable: its range's and value's field
         self.closing: list[str] = []
 
     def _variable(self, name: str, kind: str, role: str, bounds: tuple | None,
-                  value: float | None) -> None:
-        """Append a variable of the equation format."""
+                  value: float | None, origin: dict[str, str] | None = None) -> None:
+        """Append a variable of the equation format; ``origin`` names the linkage fields its
+        ``range`` and ``value`` come from (for errors)."""
         var: dict[str, Any] = {"name": name, "kind": kind, "role": role}
         if value is not None:
             var["value"] = value
         elif bounds is not None:
             var["range"] = list(bounds)
         self.variables.append(var)
+        self.provenance.append(origin or {})
+
+    def located(self, err: MechanismError) -> MechanismError:
+        """An error of the derived document at a variable's range or value, moved to the
+        linkage field that range or value comes from (others unchanged)."""
+        found = DERIVED_FIELD.fullmatch(err.field)
+        origin = found and self.provenance[int(found[1])].get(found[2])
+        return MechanismError(origin + found[3], err.message) if origin else err
+
+    @staticmethod
+    def joint_origin(i: int) -> dict[str, str]:
+        """The fields of joint ``i``'s range and value."""
+        return {"range": f"joints[{i}].range", "value": f"joints[{i}].value"}
+
+    def output_origin(self, name: str) -> dict[str, str]:
+        """The fields of output coordinate ``name``'s range (the whole output when the range
+        is derived, not given) and value."""
+        given = name in self.link.output.ranges
+        return {"range": f"output.ranges.{name}" if given else "output",
+                "value": f"output.values.{name}"}
 
     def _equation(self, text: str, source: str) -> None:
         """Append an equation and the joint (or output) it comes from."""
@@ -52,7 +76,7 @@ class Derivation:
         pad = OUTPUT_PAD * (1.0 + reach)
         self._variable(name, "real", "output",
                        out.ranges.get(name, (centre - reach - pad, centre + reach + pad)),
-                       out.values.get(name))
+                       out.values.get(name), self.output_origin(name))
         self._equation(f"{name} = {expr}", f"output {name}")
 
     def _role(self, i: int) -> str:

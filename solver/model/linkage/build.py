@@ -11,7 +11,7 @@ from solver.model.linkage.mobility import check_mobility
 from solver.model.linkage.plane import PlanarDerivation
 from solver.model.linkage.schema import Linkage
 from solver.model.linkage.space import SpatialDerivation
-from solver.model.mechanism import Mechanism, validation_error
+from solver.model.mechanism import Mechanism, MechanismError, validation_error
 
 
 def derive(data: dict[str, Any]) -> dict[str, Any]:
@@ -33,6 +33,8 @@ def derive(data: dict[str, Any]) -> dict[str, Any]:
     try:
         model = compile_mechanism(Mechanism.model_validate(mechanism))
     except ValidationError as err:
-        raise validation_error(err) from None
+        raise derivation.located(validation_error(err)) from None
+    except MechanismError as err:
+        raise derivation.located(err) from None
     check_mobility(model, derivation.sources)
     return mechanism

@@ -66,7 +66,8 @@ class PlanarDerivation(Derivation):
             joint = self.link.joints[i]
             self._variable(joint.name, "angle" if joint.type == "R" else "real", self._role(i),
                            joint.range and tuple(joint.radians(v) for v in joint.range),
-                           None if joint.value is None else joint.radians(joint.value))
+                           None if joint.value is None else joint.radians(joint.value),
+                           self.joint_origin(i))
 
     def _group_angles(self) -> None:
         """Every group's angle, by a spanning tree of the revolute joints between groups."""
@@ -103,7 +104,8 @@ class PlanarDerivation(Derivation):
                 phi = out.values.get("phi")
                 self._variable("phi", "angle", "output",
                                out.ranges.get("phi") and tuple(map(out.radians, out.ranges["phi"])),
-                               None if phi is None else out.radians(phi))
+                               None if phi is None else out.radians(phi),
+                               self.output_origin("phi"))
                 self.angles[child] = (("phi", 1),)
             else:
                 self._variable(f"th_{first_body}", "angle", "passive", None, None)

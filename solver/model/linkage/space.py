@@ -135,12 +135,12 @@ class SpatialDerivation(Derivation):
         bounds = joint.range and tuple(joint.radians(v) for v in joint.range)
         if joint.type in ("R", "P"):
             self._variable(joint.name, "angle" if joint.type == "R" else "real", role, bounds,
-                           None if value is None else joint.radians(value))
+                           None if value is None else joint.radians(value), self.joint_origin(i))
             return sp.rodrigues(_unit(joint.axis), joint.name) if joint.type == "R" else (
                 sp.identity())
         if joint.type == "C":
             self._variable(f"{joint.name}_t", "angle", "passive", None, None)
-            self._variable(f"{joint.name}_d", "real", role, bounds, value)
+            self._variable(f"{joint.name}_d", "real", role, bounds, value, self.joint_origin(i))
             return sp.rodrigues(_unit(joint.axis), f"{joint.name}_t")
         first, second = f"{joint.name}_1", f"{joint.name}_2"
         self._variable(first, "angle", "passive", None, None)
@@ -164,7 +164,8 @@ class SpatialDerivation(Derivation):
                     value = out.radians(out.values[axis])
                 if axis in out.chosen():
                     role = "output"
-            self._variable(name, "angle", role, bounds, value)
+            self._variable(name, "angle", role, bounds, value,
+                           self.output_origin(axis) if body == out.body else None)
         return names
 
     def _close_loops(self) -> None:
