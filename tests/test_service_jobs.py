@@ -5,10 +5,12 @@ from __future__ import annotations
 import csv
 import io
 
+from fastapi.testclient import TestClient
 from service_support import all_boxes, box_set, comparable, mechanism, submit, wait_until
 
 from jobs import pipeline
 from jobs.keys import JobKeys
+from service.app import create_app
 from solver.export import csv_lines
 from solver.model import compile_mechanism, load_mechanism
 from solver.paver import Limits
@@ -49,15 +51,19 @@ def test_refined_job_equals_pipeline(client, fleet):
     assert box_set(served["boxes"]) == box_set(document["boxes"])
 
 
-def test_many_tasks_over_two_workers_equal_pipeline(client, fleet):
-    fleet.start(2)
-    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
-    info = wait_until(client, job_id)
-    assert info["status"] == "done", info
-    assert info["progress"]["tasks_done"] > 8
-    records, _ = pipeline.solve(model_of("arm2r"), "singular", sigma=0.5, processes=1)
-    assert box_set(all_boxes(client, job_id, limit=37)) == box_set(records)
-    assert info["progress"]["boxes_found"] == len(records)
+def test_many_tasks_over_two_workers_equal_pipeline(service_settings, fleet_factory):
+    # slices far shorter than the tasks' work (about 0.3 s each), so the frontier is always
+    # re-queued: with slices near it the number of tasks depends on the host's load
+    settings = service_settings.model_copy(update={"task_seconds": 0.05})
+    fleet_factory(settings).start(2)
+    with TestClient(create_app(settings)) as client:
+        job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+        info = wait_until(client, job_id)
+        assert info["status"] == "done", info
+        assert info["progress"]["tasks_done"] > 10  # 2 pre-paves, 4 first tasks, re-queued
+        records, _ = pipeline.solve(model_of("arm2r"), "singular", sigma=0.5, processes=1)
+        assert box_set(all_boxes(client, job_id, limit=37)) == box_set(records)
+        assert info["progress"]["boxes_found"] == len(records)
 
 
 def test_pagination_gives_every_box_once_and_filters(client, fleet):
