@@ -30,7 +30,7 @@ def test_a_slow_pre_pave_still_posts_fast_and_the_job_equals_the_cli(
 
     settings = service_settings.model_copy(update=SLOW)
     slow = prepave_seconds("arm2r", 0.2, settings)
-    assert slow > 1.0  # what the POST took when the API pre-paved
+    assert slow > 0.4  # what the POST took when the API pre-paved (0.6 s on an idle host)
     with TestClient(create_app(settings)) as client:
         started = time.perf_counter()
         response = client.post("/v1/jobs", json={"mechanism": mechanism("arm2r"),
