@@ -79,7 +79,11 @@ def test_workers_outlive_a_redis_outage(durable_redis, service_settings, fleet_f
             solved_records("arm2r", 0.5))
     assert [worker.poll() for worker in workers] == [None, None]
     logs = [path.read_text() for path in sorted(tmp_path.glob("worker-*.log"))]
-    assert all("redis answers: restarting the RQ worker" in log for log in logs), logs[0][-3000:]
+    # a worker whose task or heartbeat hit the outage restarts its RQ loop; one waiting in RQ's
+    # dequeue at that moment (an idle host finishes tasks fast) is retried by RQ itself
+    said = ("redis answers: restarting the RQ worker", "could not connect to Redis instance")
+    assert all(any(line in log for line in said) for log in logs), logs[0][-3000:]
+    assert any(said[0] in log for log in logs), logs[0][-3000:]
 
 
 def children(pid: int) -> list[int]:
