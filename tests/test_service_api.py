@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import http.client
 import json
+from urllib.parse import urlsplit
 
 import pytest
 from fastapi.testclient import TestClient
-from service_support import free_port, mechanism, submit
+from service_support import free_port, mechanism, served, submit
 
 from jobs.schema import BoxRecord, Outcome
 from service.app import create_app
@@ -53,6 +55,28 @@ def test_sigma_must_be_within_its_bounds(client, sigma):
     assert error["loc"] == ["body", "options", "sigma"] and "than or equal to" in error["msg"]
 
 
+@pytest.mark.parametrize(("options", "field"), [
+    ({"sigma": True}, "sigma"),
+    ({"sigma": "0.1"}, "sigma"),
+    ({"classify": "yes"}, "classify"),
+    ({"classify": 1}, "classify"),
+    ({"max_boxes": True}, "max_boxes"),
+    ({"max_boxes": 5.0}, "max_boxes"),
+    ({"max_seconds": "10"}, "max_seconds"),
+    ({"refine_floor": True}, "refine_floor"),
+])
+def test_options_are_not_coerced_from_other_types(client, options, field):
+    [error] = detail(client.post("/v1/jobs", json={"mechanism": mechanism("fourbar"),
+                                                   "options": options}))
+    assert error["loc"] == ["body", "options", field]
+
+
+def test_an_integer_is_a_float_option(client):
+    job_id = submit(client, mechanism("fourbar"), sigma=1, max_seconds=60)
+    options = client.get(f"/v1/jobs/{job_id}").json()["options"]
+    assert (options["sigma"], options["max_seconds"]) == (1.0, 60.0)
+
+
 def post_raw(client, text: str):
     """POST a request body given as JSON text (which may hold NaN and Infinity)."""
     return client.post("/v1/jobs", content=text.encode(),
@@ -83,6 +107,25 @@ def test_nan_in_the_mechanism_is_422(client):
                                                     '"role": "output", "range": [NaN, 1]')
     [error] = detail(post_raw(client, f'{{"mechanism": {mech}}}'))
     assert error["loc"][:3] == ["body", "mechanism", "variables"]
+
+
+@pytest.mark.parametrize(("body", "loc"), [
+    (b'{"mechanism": "\\ud800"}', ["body", "mechanism"]),
+    (b'{"mechanism": {}, "options": {"sigma": "\\udfff"}}', ["body", "options", "sigma"]),
+    (b'{"mechanism": {}, "\\ud800": 1}', ["body"]),  # an unreadable key
+])
+def test_a_lone_surrogate_is_422_and_the_connection_lives_on(service_settings, body, loc):
+    with served(create_app(service_settings)) as url:
+        connection = http.client.HTTPConnection(urlsplit(url).netloc, timeout=10)
+        connection.request("POST", "/v1/jobs", body=body,
+                           headers={"content-type": "application/json"})
+        answer = connection.getresponse()
+        [error] = json.loads(answer.read())["detail"]
+        assert answer.status == 422 and error["loc"] == loc
+        sock = connection.sock
+        connection.request("GET", "/healthz")  # the same keep-alive connection
+        assert connection.getresponse().status == 200 and connection.sock is sock
+        connection.close()
 
 
 def test_server_limits_are_the_default_and_the_maximum(client, service_settings):
