@@ -2,10 +2,10 @@
 
 Per box the relaxation rows are set anew from the box (so a box's result depends on the box
 alone) and every LP ``min +-x_j`` is solved by the compiled dual simplex
-(``solver.contractors.simplex``), cold from the column bounds; HiGHS gets the box's model only
-where that simplex fails.  Rows, in order: the linear equations ``A x = b``; per square
-``x_k = x_i**2`` on ``[v, u]`` the tangents at ``v`` and ``u`` and the secant; per product
-``x_k = x_i x_j`` the four McCormick inequalities.
+(``solver.contractors.simplex``), from the system's basis of equations and column bounds; HiGHS
+gets the box's model only where that simplex fails.  Rows, in order: the linear equations
+``A x = b``; per square ``x_k = x_i**2`` on ``[v, u]`` the tangents at ``v`` and ``u`` and the
+secant; per product ``x_k = x_i x_j`` the four McCormick inequalities.
 
 Rigour (nothing here trusts either solver's tolerances):
 
@@ -45,7 +45,7 @@ _INF = highspy.kHighsInf
 
 def _outward_grid(lo: float, hi: float) -> tuple[float, float]:
     """Round a bound pair outward onto a fixed grid (a box's bounds then do not depend on the
-    last bits of the dual vector HiGHS returned)."""
+    last bits of the multipliers the LP solver returned)."""
     return float(np.floor(lo / GRID) * GRID), float(np.ceil(hi / GRID) * GRID)
 
 

@@ -4,9 +4,11 @@ The LP is ``row_lo <= R x <= row_hi, lo <= x <= hi`` with ``R`` sparse (CSR).  I
 the *active-set* form of the bounded dual simplex: a basis is ``n`` active constraints (column
 bounds or rows, each at one of its bounds) whose gradients span ``R^n``; ``H`` is the inverse of
 their stacked gradients, so the vertex is ``x = H b`` and the multipliers ``lam = H^T c``.  The
-start, every column at a bound, is dual feasible for ``c = +-e_j``; each iteration lets the most
-violated constraint (its violation over its gradient's norm) enter and the one whose multiplier
-first reaches zero leave (Harris' two-pass ratio test), until no constraint is violated.  The
+start (the system's equations and column bounds, :func:`equation_basis`) is dual feasible
+for ``c = +-e_j`` once each column bound sits on the side its multiplier asks for; each
+iteration lets the most violated constraint (its violation over its gradient's norm) enter
+and the one whose multiplier first reaches zero leave (Harris' two-pass ratio test), until no
+constraint is violated.  The
 basis is at most ``n`` wide whatever the row count, which on the shrink's LPs (tens of columns,
 about three times as many rows) makes an iteration a few microseconds.
 
@@ -64,20 +66,21 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
     objective (the equations' multipliers may have either sign); a column whose multiplier is
     zero starts at the bound nearer to ``hint``.
     """
-    H, basis, side, b, where = state
+    H, basis, side, where = state
     H0, basis0 = start
     n, m = len(lo), len(row_lo)
     H[:] = H0
     where[:] = -1
+    b = np.empty(n)
     for p in range(n):
         q = basis0[p]
         basis[p], where[q] = q, p
-        lam = sense * H0[j, p]
+        multiplier = sense * H0[j, p]
         if q >= n:
             side[p], b[p] = 0.0, row_lo[q - n]
         elif lo[q] == hi[q]:
             side[p], b[p] = 0.0, lo[q]
-        elif lam > 0.0 or (lam == 0.0 and hint[q] <= 0.5 * (lo[q] + hi[q])):
+        elif multiplier > 0.0 or (multiplier == 0.0 and hint[q] <= 0.5 * (lo[q] + hi[q])):
             side[p], b[p] = 1.0, lo[q]
         else:
             side[p], b[p] = -1.0, hi[q]
@@ -136,7 +139,7 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
             theta = (target - _dot_row(row_start, row_end, index, value, q - n, x)) / alpha[r]
         for c in range(n):
             x[c] += theta * H[c, r]
-        _pivot(state, r, q, s, target, _fixed(lo, hi, row_lo, row_hi, q, n), alpha)
+        _pivot(state, r, q, s, _fixed(lo, hi, row_lo, row_hi, q, n), alpha)
     return FAILED, MAX_ITERATIONS
 
 
@@ -164,8 +167,8 @@ def equation_basis(A: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndar
 def new_state(n: int, m: int) -> tuple:
     """Work arrays of a basis: ``H`` (inverse of the active gradients), the constraint at each
     position (``< n`` a column bound, ``n + i`` row ``i``), its side (+1 lower, -1 upper, 0
-    fixed), its bound value, and each constraint's position (-1 outside the basis)."""
-    return (np.eye(n), np.arange(n), np.zeros(n), np.zeros(n), np.full(n + m, -1))
+    fixed), and each constraint's position (-1 outside the basis)."""
+    return (np.eye(n), np.arange(n), np.zeros(n), np.full(n + m, -1))
 
 
 @numba.njit(cache=True)
@@ -200,14 +203,13 @@ def _entering_column(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarr
 
 
 @numba.njit(cache=True)
-def _pivot(state: tuple, r: int, q: int, s: float, target: float, fixed: bool,
-           alpha: np.ndarray) -> None:
-    """Replace the constraint at position ``r`` by ``q`` (active at ``target``, side ``s``):
+def _pivot(state: tuple, r: int, q: int, s: float, fixed: bool, alpha: np.ndarray) -> None:
+    """Replace the constraint at position ``r`` by ``q`` (active on side ``s``):
     ``H <- H - H[:, r] (alpha - e_r)^T / alpha_r``."""
-    H, basis, side, b, where = state
+    H, basis, side, where = state
     n = len(alpha)
     where[basis[r]] = -1
-    basis[r], where[q], b[r] = q, r, target
+    basis[r], where[q] = q, r
     side[r] = 0.0 if fixed else s
     pivot = alpha[r]
     for c in range(n):
