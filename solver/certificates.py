@@ -12,11 +12,28 @@ with that kernel condition is empty.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 MATRICES = ("L", "L_I", "L_O", "L_P")
 SIDES = ("left", "right")
 RELATIVE_MARGIN = 1e-9
+
+
+@numba.njit(cache=True)
+def _margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, right: bool) -> float:
+    """:func:`weyl_margin`, compiled."""
+    d = M0.shape[1] if right else M0.shape[0]
+    if d == 0:
+        return np.inf
+    if d > min(M0.shape[0], M0.shape[1]):
+        return -np.inf
+    D = np.maximum(hi - M0, M0 - lo)
+    if not np.all(np.isfinite(D)):
+        return -np.inf
+    sv = np.linalg.svd(np.ascontiguousarray(M0), False)[1]
+    perturbation = np.linalg.svd(np.ascontiguousarray(D), False)[1][0] * (1.0 + RELATIVE_MARGIN)
+    return sv[d - 1] - perturbation - RELATIVE_MARGIN * max(1.0, sv[0])
 
 
 def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> float:
@@ -26,34 +43,31 @@ def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> fl
     is lowered by ``RELATIVE_MARGIN * ||M0||`` (and ``||D||_2`` raised by that fraction) to cover
     the rounding of the SVDs.
     """
-    d = M0.shape[1] if side == "right" else M0.shape[0]
-    if d == 0:
-        return np.inf
-    if d > min(M0.shape):
-        return -np.inf
-    D = np.maximum(hi - M0, M0 - lo)
-    if not np.all(np.isfinite(D)):
-        return -np.inf
-    sv = np.linalg.svd(M0, compute_uv=False)
-    perturbation = np.linalg.norm(D, 2) * (1.0 + RELATIVE_MARGIN)
-    return float(sv[d - 1] - perturbation - RELATIVE_MARGIN * max(1.0, sv[0]))
+    arrays = (np.asarray(a, dtype=float) for a in (M0, lo, hi))
+    return float(_margin(*arrays, side == "right"))
+
+
+@numba.njit(cache=True)
+def _margins(L0, L_lo, L_hi, columns):
+    """The margins of every ``(matrix, side)`` of :data:`MATRICES` x :data:`SIDES`, the
+    matrices given by their ``columns`` of L."""
+    out = np.empty(2 * len(columns))
+    for m in range(len(columns)):
+        cols = columns[m]
+        M0, lo, hi = L0[:, cols], L_lo[:, cols], L_hi[:, cols]
+        out[2 * m] = _margin(M0, lo, hi, False)
+        out[2 * m + 1] = _margin(M0, lo, hi, True)
+    return out
 
 
 def box_margins(model, q_lo: np.ndarray, q_hi: np.ndarray) -> dict[tuple[str, str], float]:
     """Weyl margins of ``L, L_I, L_O, L_P`` (each kernel side) over a box of coordinates."""
     q0 = 0.5 * (np.asarray(q_lo, float) + np.asarray(q_hi, float))
-    L0 = model.L_at(q0)
     L_lo, L_hi = model.L_interval(q_lo, q_hi)
-    return {
-        (name, side): weyl_margin(
-            model.submatrix(name, L0),
-            model.submatrix(name, L_lo),
-            model.submatrix(name, L_hi),
-            side,
-        )
-        for name in MATRICES
-        for side in SIDES
-    }
+    columns = tuple(np.asarray(model.column_indices(name), np.int64) for name in MATRICES)
+    values = _margins(model.L_at(q0), L_lo, L_hi, columns)
+    keys = [(name, side) for name in MATRICES for side in SIDES]
+    return dict(zip(keys, values.tolist(), strict=True))
 
 
 def certified_empty(kernels, margins: dict[tuple[str, str], float]) -> bool:

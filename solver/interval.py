@@ -83,7 +83,8 @@ def minnum(a: float, b: float) -> float:
     return min(a, b)
 
 
-def pad(magnitude: np.ndarray | float, n_ops: int) -> np.ndarray | float:
+@numba.njit(cache=True)
+def pad(magnitude: float, n_ops: int) -> float:
     """The rounding-error bound of a result computed with ``n_ops`` rounded operations (sums,
     products) from terms whose absolute values sum to ``magnitude``: ``gamma(n_ops) *
     magnitude``, plus ``n_ops * TINY`` for operations that underflow."""

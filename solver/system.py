@@ -85,6 +85,23 @@ class ExpandedSystem:
         return waves
 
     @cached_property
+    def definition_order(self) -> np.ndarray:
+        """The definitions ``(k, i, j)`` (``j = -1`` for a square) in dependency order, factors
+        first (:attr:`definition_levels` flattened), as an ``(n_def, 3)`` array."""
+        squares = set(self.squares[:, 0].tolist())
+        order = [(int(k), int(i), -1 if int(k) in squares else int(j))
+                 for wave in self.definition_levels for k, i, j in zip(*wave, strict=True)]
+        return np.array(order, dtype=np.int64).reshape(-1, 3)
+
+    @cached_property
+    def free(self) -> np.ndarray:
+        """The variables no definition sets (y variables and slacks): every other variable is a
+        function of them."""
+        defined = np.zeros(self.n_x, dtype=bool)
+        defined[self.definition_order[:, 0]] = True
+        return np.flatnonzero(~defined)
+
+    @cached_property
     def slack_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """The auxiliaries that no definition sets (slacks) and the linear row that fixes each;
         every such row holds one slack only, so all slacks are solved for at once."""

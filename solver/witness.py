@@ -1,7 +1,9 @@
 """Points that show a test non-empty, and witnesses: configurations with their class by SVD.
 
 Newton here is Gauss-Newton with minimal-norm least-squares steps on an ``ExpandedSystem``'s
-``residual``/``jacobian``; from a start near the solution set it lands on a nearby solution.
+linear rows as functions of its free variables (the squares and products evaluated from them:
+a ``20 x 21`` step for the paper's T8 where the expanded form has ``46 x 47``); from a start
+near the solution set it lands on a nearby solution.
 Finding a point only ever shows "non-empty" (docs/theory.md §4), so nothing here needs to be
 complete.
 """
@@ -21,6 +23,7 @@ from scipy.linalg import cython_lapack
 from scipy.linalg.lapack import get_lapack_funcs
 
 from solver.classes import Class, class_of_matrix
+from solver.contractors.linearization import lift_definitions
 from solver.model import lift
 from solver.system import ExpandedSystem
 
@@ -102,51 +105,83 @@ def min_norm_step(J: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _gauss_newton(A, b, squares, products, x, iterations, work, address):
-    """The iterations of :func:`gauss_newton`, compiled (the residual and Jacobian of an
-    ``ExpandedSystem``: linear rows, then squares, then products)."""
-    n_lin, n_sq, n_pr = len(b), len(squares), len(products)
-    m = n_lin + n_sq + n_pr
+def _metric(T, order):
+    """``R^-1`` for ``R^T R = I + T_D^T T_D`` (``T_D`` the rows of ``T`` of the defined
+    variables): with steps ``R^-1 z``, the minimal ``|z|`` is the minimal ``|dx_F|^2 + |T_D
+    dx_F|^2``, the expanded form's own minimal-norm step at a point that satisfies every
+    definition."""
+    nf = T.shape[1]
+    W = np.eye(nf)
+    for d in range(len(order)):
+        t = order[d, 0]
+        nonzero = np.flatnonzero(T[t])
+        for a in nonzero:
+            for c in nonzero:
+                W[a, c] += T[t, a] * T[t, c]
+    return np.linalg.inv(np.linalg.cholesky(W).T)
+
+
+@numba.njit(cache=True)
+def _tangent(x, order, T) -> None:
+    """Fill the rows of the defined variables of ``T = dx / dx_F`` at ``x`` (in order)."""
+    for d in range(len(order)):
+        t, i, j = order[d, 0], order[d, 1], order[d, 2]
+        for f in range(T.shape[1]):
+            T[t, f] = 2.0 * x[i] * T[i, f] if j < 0 else x[j] * T[i, f] + x[i] * T[j, f]
+
+
+@numba.njit(cache=True)
+def _gauss_newton(A, b, order, free, x, iterations, work, address):
+    """The iterations of :func:`gauss_newton`, compiled: steps in the free variables in the
+    metric of the start (:func:`_metric`), every defined variable re-evaluated from its
+    definition after each step."""
+    m, n, nf = A.shape[0], A.shape[1], len(free)
+    T = np.zeros((n, nf))
+    for f in range(nf):
+        T[free[f], f] = 1.0
     F = np.empty(m)
+    J = np.empty((m, nf))
+    lift_definitions(x, order)
+    _tangent(x, order, T)
+    R_inv = _metric(T, order)
     for k in range(iterations):
-        for r in range(n_lin):
+        for r in range(m):
             total = 0.0
-            for j in range(len(x)):
-                total += A[r, j] * x[j]
+            for c in range(n):
+                total += A[r, c] * x[c]
             F[r] = total - b[r]
-        for t in range(n_sq):
-            F[n_lin + t] = x[squares[t, 0]] - x[squares[t, 1]] ** 2
-        for t in range(n_pr):
-            F[n_lin + n_sq + t] = x[products[t, 0]] - x[products[t, 1]] * x[products[t, 2]]
         residual = np.max(np.abs(F)) if m else 0.0
         if residual < 1e-13 or (k >= STALL_ITERATIONS and residual > STALL_RESIDUAL):
             break
-        J = np.zeros((m, len(x)))
-        J[:n_lin] = A
-        for t in range(n_sq):
-            J[n_lin + t, squares[t, 0]] = 1.0
-            J[n_lin + t, squares[t, 1]] -= 2.0 * x[squares[t, 1]]
-        for t in range(n_pr):
-            row = n_lin + n_sq + t
-            J[row, products[t, 0]] = 1.0
-            J[row, products[t, 1]] -= x[products[t, 2]]
-            J[row, products[t, 2]] -= x[products[t, 1]]
-        step = _step(J, F, work, address)
-        x += step
+        if k:
+            _tangent(x, order, T)
+        J[:] = 0.0
+        for r in range(m):
+            for c in range(n):
+                if A[r, c] != 0.0:
+                    for f in range(nf):
+                        J[r, f] += A[r, c] * T[c, f]
+        step = R_inv @ _step(np.ascontiguousarray(J @ R_inv), F, work, address)
+        for f in range(nf):
+            x[free[f]] += step[f]
+        lift_definitions(x, order)
         if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
             break
     return x
 
 
 def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
-    """Minimal-norm Gauss-Newton iterations on the system's equations from ``x`` (complete
-    orthogonal factorisation, LAPACK gelsy); gives up early on a run that is not converging."""
-    m = system.A.shape[0] + len(system.squares) + len(system.products)
+    """Minimal-norm Gauss-Newton iterations on ``A x = b`` as a function of the free variables
+    (y and slacks; squares and products evaluated from them), from the free part of ``x``
+    (complete orthogonal factorisation, LAPACK gelsy); gives up early on a run that is not
+    converging.  The point returned satisfies every definition.  Where the linearized equations
+    can be met, its first step is the one of Gauss-Newton on the whole expanded form, at a
+    fraction of the cost (an ``m x n_F`` least-squares problem in place of an
+    ``(m + n_def) x n_x`` one)."""
+    free = system.free
     return _gauss_newton(np.ascontiguousarray(system.A, float), np.asarray(system.b, float),
-                         system.squares.reshape(-1, 2).astype(np.int64),
-                         system.products.reshape(-1, 3).astype(np.int64),
-                         np.array(x, dtype=float), iterations,
-                         np.zeros(_workspace(m, system.n_x)), DGELSY)
+                         system.definition_order, free, np.array(x, dtype=float), iterations,
+                         np.zeros(_workspace(system.A.shape[0], len(free))), DGELSY)
 
 
 def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:

@@ -9,15 +9,17 @@ import scipy.linalg
 from solver.certificates import box_margins, weyl_margin
 from solver.classes import CLASSES
 from solver.classify import Classifier
-from solver.model import FORWARD, build_system, compile_mechanism, load_mechanism
+from solver.model import FORWARD, build_system, compile_mechanism, lift, load_mechanism
 from solver.paver import Paver
 from solver.tests_spec import class_test, removes, spec
 from solver.witness import (
     box_starts,
     clear_ranks,
     find_point,
+    gauss_newton,
     min_norm_step,
     project,
+    start_point,
     witness,
 )
 
@@ -67,6 +69,13 @@ def singular_points(model, classifier):
     return found
 
 
+def forward_points(model, singular_points) -> list[np.ndarray]:
+    """The (RO, II) points found, farthest from an L_O singularity first (by the smallest
+    singular value of L_O): in a small box around the first ones only L_I is singular."""
+    return sorted(singular_points[("RO", "II")], key=lambda q: -np.linalg.svd(
+        model.submatrix("L_O", model.L_at(q)), compute_uv=False)[-1])
+
+
 def around(q: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """The box of half-width h around q."""
     return q - h, q + h
@@ -97,14 +106,14 @@ def test_weyl_proves_L_I_nonsingular_near_a_regular_configuration(model, classif
 
 
 def test_weyl_cannot_certify_around_a_forward_singular_configuration(model, singular_points):
-    q = singular_points[("RO", "II")][0]
+    q = forward_points(model, singular_points)[0]
     margins = box_margins(model, *around(q, 0.005))
     assert margins[("L_I", "right")] <= 0
     assert margins[("L_O", "right")] > 0
 
 
 def test_newton_shows_t8_non_empty_around_a_forward_singularity(classifier, singular_points):
-    q = singular_points[("RO", "II")][0]
+    q = forward_points(classifier.model, singular_points)[0]
     q_lo, q_hi = around(q, 0.01)
     outcome = classifier.run_test("T8", classifier.region(q_lo, q_hi))
     assert (outcome.result, outcome.method) == ("NE", "newton")
@@ -113,7 +122,7 @@ def test_newton_shows_t8_non_empty_around_a_forward_singularity(classifier, sing
 
 
 def test_box_around_a_ro_ii_configuration_is_fully_classified(classifier, singular_points):
-    q = singular_points[("RO", "II")][1]
+    q = forward_points(classifier.model, singular_points)[1]
     result = classifier.classify(*around(q, 0.01))
     assert result.candidates == [("RO", "II")]
     assert result.confirmed == [("RO", "II")]
@@ -170,7 +179,7 @@ def test_a_box_without_singularities_has_no_candidates(classifier):
 
 
 def test_paver_decides_what_certificates_cannot(model, classifier, singular_points):
-    q = singular_points[("RO", "II")][0]
+    q = forward_points(model, singular_points)[0]
     q_lo, q_hi = around(q, 0.05)
     no_certificates = {k: -np.inf for k in box_margins(model, q_lo, q_hi)}
     outcome = classifier.run_test("T7", classifier.region(q_lo, q_hi, no_certificates))
@@ -231,6 +240,25 @@ def test_newton_step_is_lstsq_gelsy_exactly(m, n, rank):
     F = rng.standard_normal(m)
     expected = scipy.linalg.lstsq(J, -F, lapack_driver="gelsy", check_finite=False)[0]
     assert np.array_equal(min_norm_step(J, F), expected)
+
+
+@pytest.mark.parametrize("test", ["T7", "T8"])
+def test_first_newton_step_is_the_expanded_forms_minimal_norm_step(classifier, test):
+    """Newton in the free variables takes, from a point that satisfies every definition, the
+    step minimal-norm Gauss-Newton on the whole expanded form takes where the linearized
+    equations can be met (fewer rows than free variables), and lands on a solution."""
+    system = classifier.system(test)
+    rng = np.random.default_rng(5)
+    x0 = lift(system, system.lo[: system.n_y] + rng.random(system.n_y)
+              * (system.hi - system.lo)[: system.n_y])
+    expanded = scipy.linalg.lstsq(system.jacobian(x0), -system.residual(x0),
+                                  lapack_driver="gelsy")[0]
+    step = gauss_newton(system, x0, iterations=1) - x0
+    free = system.free
+    np.testing.assert_allclose(step[free], expanded[free], rtol=1e-9, atol=1e-12)
+    q = project(classifier.config, random_q(np.random.default_rng(3)))
+    x = gauss_newton(system, start_point(classifier.model, system, spec(test), q))
+    assert np.max(np.abs(system.residual(x))) < 1e-9
 
 
 def test_box_starts_are_in_the_box_and_start_at_the_centre():

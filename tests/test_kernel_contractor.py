@@ -35,6 +35,9 @@ def test_true_kernel_vectors_stay_in_the_contracted_boxes(block: str) -> None:
                 widths.append(width)
     lo, hi = (np.array(b) for b in zip(*boxes, strict=True))
     c_lo, c_hi, empty = contractor(lo, hi)
+    for k in range(0, len(lo), 7):  # a box's contraction does not depend on its batch mates
+        one = contractor(lo[k : k + 1], hi[k : k + 1])
+        assert np.array_equal(one[0][0], c_lo[k]) and np.array_equal(one[1][0], c_hi[k])
     points = np.array(points)
     assert not empty.any()
     inside = np.all((c_lo[:, :system.n_y] <= points[:, :system.n_y])

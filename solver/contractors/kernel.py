@@ -21,10 +21,11 @@ removes only what holds no solution.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from solver.certificates import RELATIVE_MARGIN
-from solver.interval import widen
+from solver.interval import pred, succ
 from solver.system import ExpandedSystem
 
 ROUNDING = 1e-12
@@ -38,26 +39,15 @@ class KernelContractor:
         self.kernels = []
         for kernel in system.kernels:
             index = system.xi_index[kernel.name]
-            self.kernels.append((kernel.matrix, kernel.side, index,
-                                 _half_space(system, kernel.name, index)))
+            d = _half_space(system, kernel.name, index)
+            self.kernels.append((np.asarray(model.column_indices(kernel.matrix), np.int64),
+                                 kernel.side == "left", np.asarray(index, np.int64),
+                                 np.zeros(len(index)) if d is None else d, d is not None))
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray):
         """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of the boxes
-        proven empty.
-
-        One box at a time: the matrix products of the enclosures and the SVDs round a batch
-        differently from a single box (BLAS picks its summation order by the batch's shape),
-        and a box's result must not depend on its batch mates (a service job's boxes equal the
-        CLI's).
-        """
-        parts = [self._contract(lo[k : k + 1], hi[k : k + 1]) for k in range(len(lo))]
-        if not parts:
-            return lo.copy(), hi.copy(), np.zeros(0, dtype=bool)
-        return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
-
-    def _contract(self, lo: np.ndarray, hi: np.ndarray):
-        """The contraction of a batch (here: of one box)."""
-        lo, hi = lo.copy(), hi.copy()
+        proven empty (each box on its own: its result does not depend on its batch mates)."""
+        lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
         empty = np.zeros(len(lo), dtype=bool)
         if not self.kernels or not len(lo):
             return lo, hi, empty
@@ -65,14 +55,8 @@ class KernelContractor:
         q_lo, q_hi = lo[:, :n_q], hi[:, :n_q]
         L0 = self.model.L_at(0.5 * (q_lo + q_hi))
         L_lo, L_hi = self.model.L_interval(q_lo, q_hi)
-        for matrix, side, index, d in self.kernels:
-            A0, A_lo, A_hi = (self.model.submatrix(matrix, L) for L in (L0, L_lo, L_hi))
-            if side == "left":
-                A0, A_lo, A_hi = (np.swapaxes(A, -1, -2) for A in (A0, A_lo, A_hi))
-            t_lo, t_hi, none = _tube(A0, np.maximum(A_hi - A0, A0 - A_lo), d)
-            lo[:, index] = np.maximum(lo[:, index], t_lo)
-            hi[:, index] = np.minimum(hi[:, index], t_hi)
-            empty |= none
+        for columns, left, index, d, signed in self.kernels:
+            _contract(L0, L_lo, L_hi, columns, left, index, d, signed, lo, hi, empty)
         return lo, hi, empty | np.any(lo > hi, axis=1)
 
 
@@ -88,39 +72,59 @@ def _half_space(system: ExpandedSystem, name: str, index: np.ndarray) -> np.ndar
     return -np.sign(system.A[row, k]) * system.A[row, index]
 
 
-def _tube(A0: np.ndarray, D: np.ndarray, d: np.ndarray | None):
-    """Bounds of every unit xi with ``||A0 xi|| <= ||D||_2`` (batched), and which boxes have
-    none (``A0`` keeps full column rank against the perturbation)."""
-    batch, (m, k) = A0.shape[:-2], A0.shape[-2:]
-    finite = np.all(np.isfinite(D), axis=(-2, -1)) & np.all(np.isfinite(A0), axis=(-2, -1))
-    A0 = np.where(finite[..., None, None], A0, 0.0)
-    D = np.where(finite[..., None, None], D, 0.0)
-    _, s, Vh = np.linalg.svd(A0, full_matrices=True)
+@numba.njit(cache=True)
+def _contract(L0, L_lo, L_hi, columns, left, index, d, signed, lo, hi, empty) -> None:
+    """Narrow the kernel vector at ``index`` of every box to its tube (:func:`_tube`), in
+    place; flag the boxes the Weyl bound empties."""
+    for k in range(len(lo)):
+        A0, A_lo, A_hi = L0[k][:, columns], L_lo[k][:, columns], L_hi[k][:, columns]
+        if left:
+            A0, A_lo, A_hi = A0.T, A_lo.T, A_hi.T
+        t_lo, t_hi, none = _tube(np.ascontiguousarray(A0),
+                                 np.maximum(A_hi - A0, A0 - A_lo), d, signed)
+        empty[k] |= none
+        for i in range(len(index)):
+            lo[k, index[i]] = max(lo[k, index[i]], t_lo[i])
+            hi[k, index[i]] = min(hi[k, index[i]], t_hi[i])
+
+
+@numba.njit(cache=True)
+def _tube(A0, D, d, signed):
+    """Bounds of every unit xi with ``||A0 xi|| <= ||D||_2``, and whether there is none
+    (``A0`` keeps full column rank against the perturbation); ``d`` the half-space's direction
+    when ``signed``."""
+    m, k = A0.shape
+    t_lo, t_hi = np.full(k, -np.inf), np.full(k, np.inf)
+    if not (np.all(np.isfinite(D)) and np.all(np.isfinite(A0))):
+        return t_lo, t_hi, False
+    _, s, Vh = np.linalg.svd(A0, True)
     # the SVD margin and perturbation bound of solver.certificates.weyl_margin, so that
     # ``last - delta > 0`` is exactly its certificate (computed here from the same SVD)
-    margin = RELATIVE_MARGIN * np.maximum(1.0, s[..., 0])
-    delta = np.linalg.norm(D, 2, axis=(-2, -1)) * (1.0 + RELATIVE_MARGIN) + margin
-    last = s[..., k - 1] if m >= k else np.zeros(batch)
-    none = finite & (last - delta > 0)
-    second = s[..., k - 2] if k >= 2 and min(m, k) >= k - 1 else np.zeros(batch)
-    v = Vh[..., k - 1, :]
+    margin = RELATIVE_MARGIN * max(1.0, s[0]) if len(s) else RELATIVE_MARGIN
+    norm = np.linalg.svd(np.ascontiguousarray(D), False)[1][0] if D.size else 0.0
+    delta = norm * (1.0 + RELATIVE_MARGIN) + margin
+    last = s[k - 1] if m >= k else 0.0
+    if last - delta > 0:
+        return t_lo, t_hi, True
+    second = s[k - 2] if k >= 2 and min(m, k) >= k - 1 else 0.0
+    v = Vh[k - 1]
     # the computed v is within RELATIVE_MARGIN s_1 / gap of the exact singular vector
     gap = second - last - 2 * margin
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rho = np.where((second - margin > 0) & (gap > 0),
-                       delta / (second - margin) + margin / gap, np.inf)
-    rho = np.where(finite, rho, np.inf) + ROUNDING
-    c_min = np.sqrt(np.maximum(0.0, 1.0 - rho**2))
-    t_lo = -np.abs(v) - rho[..., None]
-    t_hi = np.abs(v) + rho[..., None]
-    if d is not None:
-        along = v @ d
-        signed = c_min * np.abs(along) > rho * np.linalg.norm(d)
-        sv = np.sign(along)[..., None] * v
-        lo_s = np.minimum(c_min[..., None] * sv, sv) - rho[..., None]
-        hi_s = np.maximum(c_min[..., None] * sv, sv) + rho[..., None]
-        t_lo = np.where(signed[..., None], lo_s, t_lo)
-        t_hi = np.where(signed[..., None], hi_s, t_hi)
-    t_lo, t_hi = widen(t_lo, t_hi, ROUNDING)
-    return np.where(np.isfinite(t_lo), t_lo, -np.inf), np.where(np.isfinite(t_hi), t_hi,
-                                                                np.inf), none
+    rho = delta / (second - margin) + margin / gap if second - margin > 0 and gap > 0 else np.inf
+    rho += ROUNDING
+    c_min = np.sqrt(max(0.0, 1.0 - rho**2))
+    along, norm_d = 0.0, 0.0
+    for i in range(k):
+        along += v[i] * d[i]
+        norm_d += d[i] * d[i]
+    flip = signed and c_min * abs(along) > rho * np.sqrt(norm_d)
+    for i in range(k):
+        if flip:
+            sv = np.sign(along) * v[i]
+            low, high = min(c_min * sv, sv) - rho, max(c_min * sv, sv) + rho
+        else:
+            low, high = -abs(v[i]) - rho, abs(v[i]) + rho
+        low, high = pred(low - ROUNDING), succ(high + ROUNDING)
+        t_lo[i] = low if np.isfinite(low) else -np.inf
+        t_hi[i] = high if np.isfinite(high) else np.inf
+    return t_lo, t_hi, False

@@ -27,27 +27,16 @@ PIVOT_TOL = 1e-9
 OPS_PER_LEVEL = 4  # rounded operations per definition step of an affine form (at most)
 
 
-def _definition_order(system: ExpandedSystem) -> np.ndarray:
-    """Definitions ``(k, i, j)`` (``j = -1`` for a square) in dependency order, factors first
-    (the system's definition waves, flattened), as an ``(n_def, 3)`` array."""
-    squares = set(system.squares[:, 0].tolist())
-    order = [(int(k), int(i), -1 if int(k) in squares else int(j))
-             for wave in system.definition_levels for k, i, j in zip(*wave, strict=True)]
-    return np.array(order, dtype=np.int64).reshape(-1, 3)
-
-
 class Linearization:
     """Contract many boxes with the preconditioned first-order linearization."""
 
     def __init__(self, system: ExpandedSystem):
         self.A = np.ascontiguousarray(system.A, dtype=float)
         self.b = np.ascontiguousarray(system.b, dtype=float)
-        self.order = _definition_order(system)
+        self.order = system.definition_order
         self.n_levels = len(system.definition_levels)
-        defined = np.zeros(system.n_x, dtype=bool)
-        defined[self.order[:, 0]] = True
-        self.free = np.nonzero(~defined)[0]
-        self.defined = np.nonzero(defined)[0]
+        self.free = system.free
+        self.defined = np.sort(self.order[:, 0])
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Contract boxes ``lo, hi`` of shape ``(k, n_x)``; return them and a mask of empty ones."""
@@ -293,7 +282,7 @@ def _matvec(X, v):
 
 
 @numba.njit(cache=True)
-def _lift(x, order) -> None:
+def lift_definitions(x, order) -> None:
     """Set every defined variable of a point from its definition, in place."""
     for d in range(len(order)):
         k, i, j = order[d, 0], order[d, 1], order[d, 2]
@@ -308,7 +297,7 @@ def _holds_solution(lo, hi, solved, A, b, order, free, iterations, tol) -> None:
     zero = np.zeros(n)
     for box in range(lo.shape[0]):
         x = 0.5 * (lo[box] + hi[box])
-        _lift(x, order)
+        lift_definitions(x, order)
         scale = np.empty(nf)
         for f in range(nf):
             scale[f] = hi[box, free[f]] - lo[box, free[f]]
@@ -318,7 +307,7 @@ def _holds_solution(lo, hi, solved, A, b, order, free, iterations, tol) -> None:
             step = _matvec(np.linalg.pinv(MD), b - _matvec(A, x))
             for f in range(nf):
                 x[free[f]] += scale[f] * step[f]
-            _lift(x, order)
+            lift_definitions(x, order)
         residual = np.abs(b - _matvec(A, x))
         inside = np.all((x >= lo[box] - tol) & (x <= hi[box] + tol))
         solved[box] = inside and (len(b) == 0 or residual.max() < tol)

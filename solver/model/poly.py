@@ -2,17 +2,18 @@
 
 A :class:`Poly` maps a monomial -- a sorted tuple of ``(variable index, power)`` pairs, ``()``
 for the constant -- to a float coefficient.  A :class:`PolyArray` precompiles many polynomials
-(the entries of a matrix) into numpy arrays so that point and interval evaluation cost a few
-array operations, whatever the number of entries.
+(the entries of a matrix) into term arrays that compiled loops evaluate, at points or over
+boxes, one point or box at a time (so a box's enclosure never depends on its batch mates).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 
+import numba
 import numpy as np
 
-from solver.interval import pad, widen
+from solver.interval import pad, pred, succ
 
 Monomial = tuple[tuple[int, int], ...]
 
@@ -146,38 +147,77 @@ def _as_poly(value: Poly | float) -> Poly:
     return value if isinstance(value, Poly) else Poly.const(float(value))
 
 
-def interval_pow(lo: np.ndarray, hi: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Elementwise enclosure of ``[lo, hi] ** p`` for integer ``p >= 0`` (not rounded outward)."""
+@numba.njit(cache=True)
+def _power(lo: float, hi: float, p: int) -> tuple[float, float]:
+    """Enclosure of ``[lo, hi] ** p`` for an integer ``p >= 1`` (not rounded outward)."""
+    if p == 1:
+        return lo, hi
     a, b = lo**p, hi**p
-    even = p % 2 == 0
-    straddles = (lo < 0.0) & (hi > 0.0) & (p > 0)
-    low = np.where(even, np.where(straddles, 0.0, np.minimum(a, b)), a)
-    high = np.where(even, np.maximum(a, b), b)
-    return low, high
+    if p % 2:
+        return a, b
+    return (0.0 if lo < 0.0 < hi else min(a, b)), max(a, b)
 
 
-def interval_mul(
-    alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Elementwise enclosure of ``[alo, ahi] * [blo, bhi]`` (not rounded outward)."""
-    p1, p2, p3, p4 = alo * blo, alo * bhi, ahi * blo, ahi * bhi
-    low = np.minimum(np.minimum(p1, p2), np.minimum(p3, p4))
-    high = np.maximum(np.maximum(p1, p2), np.maximum(p3, p4))
-    return low, high
+@numba.njit(cache=True)
+def _evaluate(coef, fvar, fpow, entry, n_entries, x):
+    """Values of every entry at each point ``x[k]``."""
+    out = np.zeros((x.shape[0], n_entries))
+    for k in range(x.shape[0]):
+        for t in range(len(coef)):
+            term = coef[t]
+            for f in range(fvar.shape[1]):
+                if fvar[t, f] >= 0:
+                    term *= x[k, fvar[t, f]] ** fpow[t, f]
+            out[k, entry[t]] += term
+    return out
+
+
+@numba.njit(cache=True)
+def _enclose(coef, fvar, fpow, entry, n_entries, n_ops, lo, hi):
+    """Outward-rounded enclosures of every entry over each box ``[lo[k], hi[k]]``: each term's
+    factors multiplied as intervals, the terms summed, the sum widened by the rounding-error
+    bound of ``n_ops`` operations on its terms' magnitudes and one more ulp."""
+    out_lo = np.empty((lo.shape[0], n_entries))
+    out_hi = np.empty((lo.shape[0], n_entries))
+    s_lo, s_hi, magnitude = np.empty(n_entries), np.empty(n_entries), np.empty(n_entries)
+    for k in range(lo.shape[0]):
+        s_lo[:] = 0.0
+        s_hi[:] = 0.0
+        magnitude[:] = 0.0
+        for t in range(len(coef)):
+            t_lo, t_hi = 1.0, 1.0
+            for f in range(fvar.shape[1]):
+                v = fvar[t, f]
+                if v < 0:
+                    continue
+                f_lo, f_hi = _power(lo[k, v], hi[k, v], fpow[t, f])
+                p1, p2, p3, p4 = t_lo * f_lo, t_lo * f_hi, t_hi * f_lo, t_hi * f_hi
+                t_lo, t_hi = min(min(p1, p2), min(p3, p4)), max(max(p1, p2), max(p3, p4))
+            a, b = coef[t] * t_lo, coef[t] * t_hi
+            c_lo, c_hi = min(a, b), max(a, b)
+            e = entry[t]
+            s_lo[e] += c_lo
+            s_hi[e] += c_hi
+            magnitude[e] += max(abs(c_lo), abs(c_hi))
+        for e in range(n_entries):
+            slack = pad(magnitude[e], n_ops)
+            out_lo[k, e] = pred(s_lo[e] - slack)
+            out_hi[k, e] = succ(s_hi[e] + slack)
+    return out_lo, out_hi
 
 
 class PolyArray:
     """Polynomials ``P[e]`` (flattened entries of an array of shape ``shape``), precompiled.
 
     Every term ``t`` is stored as ``coef[t] * prod_f x[fvar[t, f]] ** fpow[t, f]`` and summed
-    into its entry by the 0/1 matrix ``S`` (terms x entries).  Missing factors point at a
-    sentinel variable that is always 1 (index -1 of ``x`` extended by a 1).
+    into entry ``entry[t]``; missing factors have ``fvar = -1``.
     """
 
     def __init__(self, polys: Iterable[Poly], shape: tuple[int, ...]):
         """Precompile ``polys`` (row-major entries of an array of ``shape``)."""
         polys = list(polys)
         self.shape = tuple(shape)
+        self.n_entries = len(polys)
         entries, coefs, monos = [], [], []
         for e, poly in enumerate(polys):
             for m, c in poly.terms.items():
@@ -186,52 +226,34 @@ class PolyArray:
                 monos.append(m)
         n_f = max((len(m) for m in monos), default=0)
         self.coef = np.array(coefs, dtype=float)
-        self.fvar = np.full((len(monos), n_f), -1, dtype=np.intp)
-        self.fpow = np.ones((len(monos), n_f), dtype=np.intp)
+        self.entry = np.array(entries, dtype=np.int64)
+        self.fvar = np.full((len(monos), n_f), -1, dtype=np.int64)
+        self.fpow = np.ones((len(monos), n_f), dtype=np.int64)
         for t, m in enumerate(monos):
             for f, (var, p) in enumerate(m):
                 self.fvar[t, f] = var
                 self.fpow[t, f] = p
-        self._powered = [np.flatnonzero(self.fpow[:, f] > 1) for f in range(n_f)]
-        self.S = np.zeros((len(monos), len(polys)))
-        self.S[np.arange(len(monos)), entries] = 1.0
         # Rounded operations behind an entry's bound (solver.interval.pad): a term costs its
         # powers (a power p, at most 1 ulp = 2 u, counts p >= 2 operations) and n_f products,
         # the coefficient one more, and a sum of k terms k additions.
-        per_entry = int(self.S.sum(axis=0).max(initial=0.0))
+        per_entry = int(np.bincount(self.entry, minlength=1).max())
         max_pow = int(self.fpow.sum(axis=1).max(initial=0))
         self._ops = max_pow + n_f + per_entry + 2
 
-    @staticmethod
-    def _extend(x: np.ndarray) -> np.ndarray:
-        """``x`` with the sentinel 1 appended along the last axis."""
+    def _points(self, x: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+        """``x`` as a C-contiguous ``(k, n)`` array of points, and its batch shape."""
         x = np.asarray(x, dtype=float)
-        return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
+        return np.ascontiguousarray(x.reshape(-1, x.shape[-1])), x.shape[:-1]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Values at a point ``x`` (or points ``x[..., :]``), shape ``x.shape[:-1] + shape``."""
-        x = self._extend(x)
-        terms = self.coef * np.prod(x[..., self.fvar] ** self.fpow, axis=-1)
-        return (terms @ self.S).reshape(x.shape[:-1] + self.shape)
-
-    def _factor(self, lo: np.ndarray, hi: np.ndarray, f: int) -> tuple[np.ndarray, np.ndarray]:
-        """Enclosures of factor ``f`` of every term (powers only where they exceed 1)."""
-        flo, fhi = lo[..., self.fvar[:, f]], hi[..., self.fvar[:, f]]
-        k = self._powered[f]
-        if len(k):
-            flo[..., k], fhi[..., k] = interval_pow(flo[..., k], fhi[..., k], self.fpow[k, f])
-        return flo, fhi
+        points, batch = self._points(x)
+        values = _evaluate(self.coef, self.fvar, self.fpow, self.entry, self.n_entries, points)
+        return values.reshape(batch + self.shape)
 
     def interval(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Outward-rounded enclosures of every entry over the box ``[lo, hi]`` (or boxes)."""
-        lo, hi = self._extend(lo), self._extend(hi)
-        batch = lo.shape[:-1]
-        tlo = thi = np.ones(batch + self.coef.shape)
-        for f in range(self.fvar.shape[1]):
-            flo, fhi = self._factor(lo, hi, f)
-            tlo, thi = (flo, fhi) if f == 0 else interval_mul(tlo, thi, flo, fhi)
-        a, b = self.coef * tlo, self.coef * thi
-        clo, chi = np.minimum(a, b), np.maximum(a, b)
-        magnitude = np.maximum(np.abs(clo), np.abs(chi)) @ self.S
-        elo, ehi = widen(clo @ self.S, chi @ self.S, pad(magnitude, self._ops))
+        (lo, batch), (hi, _) = self._points(lo), self._points(hi)
+        elo, ehi = _enclose(self.coef, self.fvar, self.fpow, self.entry, self.n_entries,
+                            self._ops, lo, hi)
         return elo.reshape(batch + self.shape), ehi.reshape(batch + self.shape)

@@ -12,7 +12,8 @@ from collections import Counter
 
 import numpy as np
 
-from solver.model.poly import Poly, widen
+from solver.interval import widen
+from solver.model.poly import Poly
 
 Factors = tuple[int, ...]
 
