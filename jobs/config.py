@@ -50,6 +50,7 @@ class Settings(BaseSettings):
     job_timeout: int = count(3600, 1, "RQ job_timeout of a task.")
     task_retries: int = count(2, 0, "RQ retries of a task that raised.")
     max_body_bytes: int = count(1 << 20, 1024, "Larger request bodies get 413.")
+    api_workers: int = count(1, 1, "API processes of singmap serve (uvicorn workers).")
     prepave_boxes: int = count(DEFAULT.prepave_boxes, 1,
                                "Boxes a job's first task pre-paves per system.")
     prepave_seconds: float = seconds(DEFAULT.prepave_seconds,

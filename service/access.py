@@ -1,5 +1,6 @@
-"""API logs: one line per request (method, path, status, milliseconds, job id), and the
-warning of an API reachable beyond loopback without a token."""
+"""API logs: one line per request (method, path, status, milliseconds, client, job id), each
+with the API process's id, and the warning of an API reachable beyond loopback without a
+token."""
 
 from __future__ import annotations
 
@@ -15,10 +16,12 @@ JOB_PATH = re.compile(r"/v1/jobs/([^/?]+)")
 
 
 def configure_logging() -> None:
-    """Give the API's logger a handler at INFO once (uvicorn configures only its own)."""
+    """Give the API's logger a handler at INFO once (uvicorn configures only its own); each line
+    names its process, one of ``singmap serve --workers N``."""
     if not log.handlers:
         handler = logging.StreamHandler()
-        handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
+        handler.setFormatter(logging.Formatter(
+            "%(asctime)s %(name)s[%(process)d] %(levelname)s %(message)s"))
         log.addHandler(handler)
         log.setLevel(logging.INFO)
 
@@ -61,5 +64,7 @@ class RequestLog:
             await self.app(scope, receive, noting)
         finally:
             found = JOB_PATH.match(scope["path"]) or JOB_PATH.match(answer["location"])
-            log.info("%s %s %d %.1f ms job=%s", scope["method"], scope["path"], answer["status"],
-                     1000 * (time.perf_counter() - started), found.group(1) if found else "-")
+            client = scope.get("client")
+            log.info("%s %s %d %.1f ms client=%s job=%s", scope["method"], scope["path"],
+                     answer["status"], 1000 * (time.perf_counter() - started),
+                     client[0] if client else "-", found.group(1) if found else "-")

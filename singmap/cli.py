@@ -18,7 +18,6 @@ from solver.model import MechanismError, Model, compile_mechanism, load_mechanis
 from solver.paver import Limits
 
 DEFAULT_SIGMA = 0.1
-DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
 EXIT_CODES = """exit status:
   0  complete result (also: complete with no singularity in the ranges)
   1  internal error (a bug: please report the traceback)
@@ -114,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve = command("serve", "run the HTTP API (uvicorn)")
     serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
     serve.add_argument("--port", type=_positive(int), default=8000, help="port to listen on")
+    serve.add_argument("--workers", type=_positive(int),
+                       help="API processes (default: $SINGMAP_API_WORKERS, else 1)")
 
     worker = command("worker", "run RQ worker processes on this machine (reads REDIS_URL)")
     worker.add_argument("--processes", type=_positive(int), default=os.cpu_count() or 1,
@@ -343,17 +344,26 @@ def _write_text(path: Path, text: str) -> None:
 
 
 def _run_serve(args: argparse.Namespace) -> None:
-    """``singmap serve``: start the API."""
+    """``singmap serve``: start the API (a bad setting is a user error naming the variable)."""
+    from jobs.config import SettingsError
     from singmap.commands import serve
 
-    serve(args.host, args.port)
+    try:
+        serve(args.host, args.port, args.workers)
+    except SettingsError as err:
+        raise CliError("environment", str(err)) from None
 
 
 def _run_worker(args: argparse.Namespace) -> int:
-    """``singmap worker``: run RQ worker processes against ``REDIS_URL``; their exit status."""
+    """``singmap worker``: run RQ worker processes against ``REDIS_URL``; their exit status (a
+    bad setting is a user error naming the variable, before any process starts)."""
+    from jobs.config import SettingsError
     from singmap.commands import run_workers
 
-    return run_workers(args.processes, os.environ.get("REDIS_URL", DEFAULT_REDIS_URL))
+    try:
+        return run_workers(args.processes)
+    except SettingsError as err:
+        raise CliError("environment", str(err)) from None
 
 
 def _run_submit(args: argparse.Namespace) -> int:

@@ -14,7 +14,6 @@ import httpx
 from solver.progress import Progress
 
 POLL_SECONDS = 1.0
-DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
 ENDED = ("done", "failed", "cancelled", "truncated")
 
 
@@ -25,30 +24,36 @@ class ServiceError(OSError):
         super().__init__(None, message, url)
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000) -> None:
-    """Run the API with uvicorn until interrupted (settings from the environment); warns when
-    it listens beyond loopback without a token."""
+def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None) -> None:
+    """Run the API with uvicorn in ``workers`` processes (default: SINGMAP_API_WORKERS) until
+    interrupted; settings from the environment, checked first (SettingsError). Warns once, here,
+    when it listens beyond loopback without a token."""
     import uvicorn
 
     from jobs.config import Settings
     from service.access import configure_logging, exposure_warning, log
 
-    warning = exposure_warning(host, Settings.from_env())
+    settings = Settings.from_env()
+    warning = exposure_warning(host, settings)
     if warning:
         configure_logging()
         log.warning(warning)
-    uvicorn.run("service.app:app", host=host, port=port)
+    # service.access.RequestLog writes the one line per request: no uvicorn access log
+    uvicorn.run("service.app:app", host=host, port=port, workers=workers or settings.api_workers,
+                access_log=False)
 
 
 def run_workers(processes: int | None = None, redis_url: str | None = None) -> int:
     """Run ``processes`` worker processes (default: one per core) against ``redis_url``;
-    ServiceError at once if Redis cannot be reached."""
+    SettingsError for bad settings and ServiceError if Redis cannot be reached, at once."""
     from redis import Redis
     from redis.exceptions import RedisError
 
+    from jobs.config import Settings
     from worker.main import run_pool
 
-    url = redis_url or os.environ.get("REDIS_URL", DEFAULT_REDIS_URL)
+    settings = Settings.from_env()  # every setting the pool's processes read, checked here
+    url = redis_url or settings.redis_url
     try:
         Redis.from_url(url, socket_connect_timeout=5).ping()
     except RedisError as err:

@@ -104,6 +104,7 @@ def test_plot_draws_two_and_three_axes(tmp_path):
         (["plot", str(VIVIANI), "--axes", "x"], "singmap: error: --axes: give two or three"),
         (["plot", str(VIVIANI), "--axes", "x,q"], "singmap: error: --axes: unknown variable 'q'"),
         (["plot", "nowhere.json"], "singmap: error: nowhere.json: No such file"),
+        (["serve", "--workers", "0"], "singmap: error: --workers: must be positive"),
         (["frobnicate"], "singmap: error: command: invalid choice"),
     ],
 )

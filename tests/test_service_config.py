@@ -12,6 +12,8 @@ from jobs.config import Settings, SettingsError
     ("SINGMAP_LEASE_SECONDS", "-1", "greater than 0"),
     ("SINGMAP_TASK_SECONDS", "nan", "finite number"),
     ("SINGMAP_FANOUT", "0", "greater than or equal to 1"),
+    ("SINGMAP_API_WORKERS", "0", "greater than or equal to 1"),
+    ("SINGMAP_API_WORKERS", "1.5", "valid integer"),
     ("REDIS_URL", "localhost:6379", "should match pattern"),
 ])
 def test_a_bad_variable_is_named_with_its_rule(monkeypatch, name, value, rule):
