@@ -1,14 +1,17 @@
 """POST latency of a burst of concurrent submissions, and status GET latency during it.
 
     python bench/bench_latency.py [examples/planar_2dof.json] [--jobs 50] [--repeat 3]
+                                  [--api-workers A]
 
-Starts a private stack (bench/stack.py: redis-server, ``serve``, and ``worker --processes K``,
-default K = 0: workers run on other runners, so they take no CPU from the API here), submits
+Starts a private stack (bench/stack.py: redis-server, ``serve --workers A`` (default A = 1), and
+``worker --processes K``, default K = 0: workers run on other runners, so they take no CPU from
+the API here), submits
 ``--jobs`` copies of the mechanism at once (one connection each) while ``--pollers`` clients
 (default 4) poll ``GET /v1/jobs/{id}`` of a job submitted before the burst, back to back, until
 the last POST has answered. Every job is then cancelled and removed (DELETE twice). Goals
-(issue 15): POST p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per burst and the
-medians.
+(issue 15): POST p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per burst (with the CPU
+milliseconds the burst cost this client, the API's processes and Redis, which share the
+machine's cores) and the medians.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import time
 from pathlib import Path
 
 import httpx
-from stack import ROOT, SINGMAP, Stack, commit, exit_on_sigterm, submit
+from stack import ROOT, SINGMAP, Stack, commit, exit_on_sigterm, group_cpu_seconds, submit
 
 TIMEOUT = 900.0  # a POST that pre-paves in the request may take long under a burst
 
@@ -56,17 +59,20 @@ async def poll(client: httpx.AsyncClient, job_id: str, done: asyncio.Event) -> l
 
 
 async def burst(url: str, body: dict, jobs: int, probe_id: str,
-                pollers: int) -> tuple[list, list[float]]:
+                pollers: int) -> tuple[list, list[float], float]:
     """Send ``jobs`` POSTs at once while ``pollers`` clients poll ``probe_id``; the POSTs'
-    (seconds, status, id) and the GETs' seconds."""
+    (seconds, status, id), the GETs' seconds, and this process's CPU seconds from the first
+    request to the last answer (the clients' construction left out)."""
     limits = httpx.Limits(max_connections=jobs, max_keepalive_connections=jobs)
     async with (httpx.AsyncClient(base_url=url, timeout=TIMEOUT, limits=limits) as posts,
                 httpx.AsyncClient(base_url=url, timeout=TIMEOUT) as gets):
+        started = time.process_time()
         done = asyncio.Event()
         polling = [asyncio.create_task(poll(gets, probe_id, done)) for _ in range(pollers)]
         answers = await asyncio.gather(*(post(posts, body) for _ in range(jobs)))
         done.set()
-        return answers, [seconds for task in polling for seconds in await task]
+        polled = [seconds for task in polling for seconds in await task]
+        return answers, polled, time.process_time() - started
 
 
 def remove(client: httpx.Client, job_ids: list[str]) -> None:
@@ -84,26 +90,34 @@ def main() -> None:
     parser.add_argument("--sigma", type=float, default=0.3)
     parser.add_argument("--jobs", type=int, default=50)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--workers", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=0, help="worker processes")
+    parser.add_argument("--api-workers", type=int, default=1, help="API processes")
     parser.add_argument("--pollers", type=int, default=4, help="clients polling the status")
     args = parser.parse_args()
     exit_on_sigterm()
     mechanism = json.loads(args.mechanism.read_text())
     body = {"mechanism": mechanism, "options": {"sigma": args.sigma}}
     print(f"{args.mechanism.name}, sigma {args.sigma}, {args.jobs} concurrent POSTs, commit "
-          f"{commit()}, {os.cpu_count()} cores, {args.workers} worker processes, "
-          f"`{' '.join(SINGMAP)}`\n")
+          f"{commit()}, {os.cpu_count()} cores, {args.api_workers} API processes, "
+          f"{args.workers} worker processes, `{' '.join(SINGMAP)}`\n")
     print("| burst | POST p50 ms | POST p99 ms | POST max ms | not 202 | burst s | "
-          "GETs | GET p50 ms | GET p99 ms |")
-    print("|---|---|---|---|---|---|---|---|---|", flush=True)
+          "GETs | GET p50 ms | GET p99 ms | CPU ms client / API / Redis |")
+    print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
     rows = []
-    with tempfile.TemporaryDirectory() as tmp, Stack(Path(tmp), args.workers) as stack, \
+    with tempfile.TemporaryDirectory() as tmp, \
+            Stack(Path(tmp), args.workers, api_workers=args.api_workers) as stack, \
             stack.client(timeout=TIMEOUT) as client:
         for run in range(1, args.repeat + 1):
             probe = submit(client, mechanism, sigma=args.sigma)
+            servers = (group_cpu_seconds(stack.api.pid), group_cpu_seconds(stack.redis.pid))
             started = time.perf_counter()
-            answers, gets = asyncio.run(burst(stack.url, body, args.jobs, probe, args.pollers))
+            answers, gets, client_cpu = asyncio.run(burst(stack.url, body, args.jobs, probe,
+                                                          args.pollers))
             elapsed = time.perf_counter() - started
+            spent = [1000 * client_cpu] + [
+                1000 * (after - before) for before, after in zip(servers, (
+                    group_cpu_seconds(stack.api.pid), group_cpu_seconds(stack.redis.pid)),
+                    strict=True)]
             remove(client, [probe, *(job_id for *_, job_id in answers if job_id)])
             posts = [seconds for seconds, *_ in answers]
             refused = sum(status != 202 for _, status, _ in answers)
@@ -111,11 +125,12 @@ def main() -> None:
                    1000 * max(posts), 1000 * percentile(gets, 50), 1000 * percentile(gets, 99)]
             rows.append(row)
             print(f"| {run} | {row[0]:.0f} | {row[1]:.0f} | {row[2]:.0f} | {refused} | "
-                  f"{elapsed:.1f} | {len(gets)} | {row[3]:.1f} | {row[4]:.1f} |", flush=True)
+                  f"{elapsed:.1f} | {len(gets)} | {row[3]:.1f} | {row[4]:.1f} | "
+                  f"{' / '.join(f'{ms:.0f}' for ms in spent)} |", flush=True)
     p50, p99, top, get50, get99 = (statistics.median(column) for column in zip(*rows,
                                                                                 strict=True))
     print(f"| median of {len(rows)} | {p50:.0f} | {p99:.0f} | {top:.0f} | | | | {get50:.1f} | "
-          f"{get99:.1f} |")
+          f"{get99:.1f} | |")
 
 
 if __name__ == "__main__":

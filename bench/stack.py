@@ -28,6 +28,7 @@ ENDED = ("done", "failed", "cancelled", "truncated")
 START_SECONDS = 60.0
 RESTART_SECONDS = 180.0  # a pool's restart pause grows to 30 s for a process that keeps dying
 REFERENCES = ROOT / "bench" / ".references"  # cached CLI results (a .gitignore inside)
+STARTED = "Application startup complete."  # what uvicorn logs once per API process
 
 
 def free_port() -> int:
@@ -83,13 +84,14 @@ def children(pid: int) -> list[int]:
 
 
 class Stack:
-    """redis-server (AOF when ``aof`` names an fsync policy), ``serve`` and ``worker
+    """redis-server (AOF when ``aof`` names an fsync policy), ``serve --workers A`` and ``worker
     --processes K``, each a process group that can be killed and started again."""
 
     def __init__(self, workdir: Path, workers: int = 2, aof: str | None = None,
-                 token: str | None = None):
+                 token: str | None = None, api_workers: int = 1):
         """Choose ports and files; nothing starts before ``start``."""
         self.workdir, self.workers, self.aof = workdir, workers, aof
+        self.api_workers = api_workers
         self.redis_port, self.api_port = free_port(), free_port()
         self.url = f"http://127.0.0.1:{self.api_port}"
         extra = {"REDIS_URL": f"redis://127.0.0.1:{self.redis_port}/0"}
@@ -124,9 +126,14 @@ class Stack:
             return sock.recv(64).startswith(b"+PONG")
 
     def start_api(self) -> None:
-        """Start ``serve`` and wait until /healthz answers 200."""
+        """Start ``serve`` and wait until each of its API processes has started (uvicorn's
+        ``Application startup complete.`` line) and /healthz answers 200."""
+        log = self.workdir / "api.log"
+        started = log.read_text().count(STARTED) if log.exists() else 0
         self.api = spawn([*SINGMAP, "serve", "--host", "127.0.0.1", "--port",
-                          str(self.api_port)], self.env, self.workdir / "api.log")
+                          str(self.api_port), "--workers", str(self.api_workers)], self.env, log)
+        wait_for(lambda: log.read_text().count(STARTED) >= started + self.api_workers,
+                 "API processes")
         wait_for(lambda: httpx.get(f"{self.url}/healthz").status_code == 200, "API /healthz")
 
     def start_pool(self) -> None:
@@ -277,6 +284,7 @@ def commit() -> str:
     """The checkout's commit (with ``+dirty`` for uncommitted changes)."""
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                           capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--", "solver",
-                            "service", "worker"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--", "singmap",
+                            "jobs", "solver", "service", "worker"], capture_output=True,
+                           text=True).stdout.strip()
     return head + ("+dirty" if dirty else "")
