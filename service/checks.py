@@ -1,6 +1,7 @@
 """The submission check of a mechanism (load, compile, roles: solver.run.checked_model), its
 outcome kept per mechanism in a bounded LRU keyed by a hash of its canonical JSON, so a
-resubmitted mechanism costs a hash instead of a parse and compile."""
+resubmitted mechanism costs a hash instead of a parse and compile; concurrent submissions of a
+mechanism not kept yet share one check."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import hashlib
 import json
 import threading
 from collections import OrderedDict
+from concurrent.futures import Future
 
 from solver.model import MechanismError
 from solver.run import checked_model
@@ -30,6 +32,7 @@ class MechanismChecks:
     def __init__(self, system: str, size: int = CHECKS_KEPT):
         self.system, self.size = system, size
         self._outcomes: OrderedDict[str, str | MechanismError] = OrderedDict()
+        self._running: dict[str, Future] = {}  # checks under way, by hash
         self._lock = threading.Lock()
         self.computed = 0  # checks run (not answered from the kept outcomes)
 
@@ -43,15 +46,36 @@ class MechanismChecks:
         return key, outcome
 
     def compute(self, key: str, mechanism: dict) -> str | MechanismError:
-        """Run the check of ``mechanism`` (whose hash is ``key``) and keep its outcome."""
+        """The outcome of ``mechanism`` (whose hash is ``key``): kept, or waited for while
+        another thread checks it, or else checked here and kept."""
+        with self._lock:
+            outcome = self._outcomes.get(key)
+            running = self._running.get(key)
+            if outcome is None and running is None:
+                self._running[key] = mine = Future()
+        if outcome is not None:
+            return outcome
+        if running is not None:
+            return running.result()
         try:
-            outcome: str | MechanismError = checked_model(mechanism, self.system).mechanism.name
-        except MechanismError as err:
-            outcome = err
+            outcome = self._checked(mechanism)
+        except BaseException as err:
+            with self._lock:
+                del self._running[key]
+            mine.set_exception(err)
+            raise
         with self._lock:
             self.computed += 1
             self._outcomes[key] = outcome
-            self._outcomes.move_to_end(key)
             while len(self._outcomes) > self.size:
                 self._outcomes.popitem(last=False)
+            del self._running[key]
+        mine.set_result(outcome)
         return outcome
+
+    def _checked(self, mechanism: dict) -> str | MechanismError:
+        """``checked_model``'s outcome: the mechanism's name, or the MechanismError it raised."""
+        try:
+            return checked_model(mechanism, self.system).mechanism.name
+        except MechanismError as err:
+            return err

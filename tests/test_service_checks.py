@@ -1,10 +1,17 @@
 """The API checks each distinct mechanism once (service.checks): a resubmission costs a hash,
-and a bad mechanism's 422 still names the field."""
+concurrent submissions of a new one share one check, and a bad mechanism's 422 still names the
+field."""
 
 from __future__ import annotations
 
-from service_support import mechanism
+import asyncio
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
+import httpx
+from service_support import mechanism, served
+
+from service.app import create_app
 from service.checks import MechanismChecks, canonical_hash
 
 
@@ -51,3 +58,36 @@ def test_the_oldest_outcome_is_dropped_beyond_the_bound():
             outcome = checks.compute(key, mech)
         assert outcome == mech["name"]
     assert checks.computed == 4
+
+
+def test_threads_checking_one_new_mechanism_share_one_check():
+    checks = MechanismChecks("singular")
+    mech = mechanism("planar_2dof")
+    key, _ = checks.cached(mech)
+    start = threading.Barrier(8)
+
+    def check() -> str:
+        """Wait for the others, then ask for the outcome."""
+        start.wait()
+        return checks.compute(key, mech)
+
+    with ThreadPoolExecutor(8) as pool:
+        outcomes = list(pool.map(lambda _: check(), range(8)))
+    assert outcomes == ["planar-2dof"] * 8
+    assert checks.computed == 1
+
+
+def test_a_burst_of_one_new_mechanism_is_checked_once(service_settings):
+    app = create_app(service_settings)
+    body = {"mechanism": mechanism("planar_2dof"), "options": {"sigma": 0.3}}
+
+    async def burst(url: str) -> list[int]:
+        """20 concurrent POSTs, one connection each; their statuses."""
+        async with httpx.AsyncClient(base_url=url, timeout=60.0) as http:
+            answers = await asyncio.gather(*(http.post("/v1/jobs", json=body)
+                                             for _ in range(20)))
+        return [answer.status_code for answer in answers]
+
+    with served(app) as url:
+        assert asyncio.run(burst(url)) == [202] * 20
+    assert app.state.checks.computed == 1
