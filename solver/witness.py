@@ -23,7 +23,12 @@ from scipy.linalg import cython_lapack
 from scipy.linalg.lapack import get_lapack_funcs
 
 from solver.classes import Class, class_of_matrix
-from solver.contractors.linearization import lift_definitions
+from solver.contractors.linearization import (
+    lift_definitions,
+    ordered_matmul,
+    ordered_matvec,
+    tangent,
+)
 from solver.model import lift
 from solver.system import ExpandedSystem
 
@@ -122,15 +127,6 @@ def _metric(T, order):
 
 
 @numba.njit(cache=True)
-def _tangent(x, order, T) -> None:
-    """Fill the rows of the defined variables of ``T = dx / dx_F`` at ``x`` (in order)."""
-    for d in range(len(order)):
-        t, i, j = order[d, 0], order[d, 1], order[d, 2]
-        for f in range(T.shape[1]):
-            T[t, f] = 2.0 * x[i] * T[i, f] if j < 0 else x[j] * T[i, f] + x[i] * T[j, f]
-
-
-@numba.njit(cache=True)
 def _gauss_newton(A, b, order, free, x, iterations, work, address):
     """The iterations of :func:`gauss_newton`, compiled: steps in the free variables in the
     metric of the start (:func:`_metric`), every defined variable re-evaluated from its
@@ -139,28 +135,17 @@ def _gauss_newton(A, b, order, free, x, iterations, work, address):
     T = np.zeros((n, nf))
     for f in range(nf):
         T[free[f], f] = 1.0
-    F = np.empty(m)
-    J = np.empty((m, nf))
     lift_definitions(x, order)
-    _tangent(x, order, T)
+    tangent(x, order, T)
     R_inv = _metric(T, order)
     for k in range(iterations):
-        for r in range(m):
-            total = 0.0
-            for c in range(n):
-                total += A[r, c] * x[c]
-            F[r] = total - b[r]
+        F = ordered_matvec(A, x) - b
         residual = np.max(np.abs(F)) if m else 0.0
         if residual < 1e-13 or (k >= STALL_ITERATIONS and residual > STALL_RESIDUAL):
             break
         if k:
-            _tangent(x, order, T)
-        J[:] = 0.0
-        for r in range(m):
-            for c in range(n):
-                if A[r, c] != 0.0:
-                    for f in range(nf):
-                        J[r, f] += A[r, c] * T[c, f]
+            tangent(x, order, T)
+        J = ordered_matmul(A, T)
         step = R_inv @ _step(np.ascontiguousarray(J @ R_inv), F, work, address)
         for f in range(nf):
             x[free[f]] += step[f]

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from solver.interval import TINY, gamma, maxnum, minnum, pred, succ
+from solver.interval import TINY, maxnum, minnum, pad, pred, succ
 from solver.system import ExpandedSystem
 
 PIVOT_TOL = 1e-9
@@ -101,19 +101,13 @@ def _forms(mid, rad, big, order, n_levels, free):
     n_ops = OPS_PER_LEVEL * (n_levels + 1)
     for d in range(len(order)):
         k = order[d, 0]
-        er[k] += gamma(n_ops) * mag[k] + n_ops * TINY
+        er[k] += pad(mag[k], n_ops)
     return T, t0, ec, er
 
 
 @numba.njit(cache=True)
-def _pad(magnitude: float, n_ops: int) -> float:
-    """``solver.interval.pad`` of one float."""
-    return gamma(n_ops) * magnitude + n_ops * TINY
-
-
-@numba.njit(cache=True)
 def _radius(lo: float, hi: float, mid: float) -> float:
-    """``solver.interval.radius`` of one interval."""
+    """An upper bound of the distance from ``mid`` to either end of ``[lo, hi]``."""
     return max(succ(hi - mid), succ(mid - lo))
 
 
@@ -176,7 +170,7 @@ def _contract(lo, hi, empty, A, b, order, n_levels, free, defined) -> None:
                 c += T[k, f] * f_mid[f]
                 w += abs(T[k, f]) * f_rad[f]
                 size += abs(T[k, f]) * abs(f_mid[f])
-            error = _pad(abs(t0[k]) + abs(ec[k]) + size + w, nf + 3)
+            error = pad(abs(t0[k]) + abs(ec[k]) + size + w, nf + 3)
             lb[k] = maxnum(lb[k], pred(c - w - error))
             ub[k] = minnum(ub[k], succ(c + w + error))
         for v in range(n):
@@ -216,12 +210,12 @@ def _jacobi(lb, ub, mid, rad, T, t0, ec, er, A, b, free) -> bool:
     # M (x_F - mid_F) = g - A delta (|delta| <= er) holds for the computed M, c, g up to
     # their rounding errors, bounded through |A| (|T| (|mid_F| + rad_F)) and |M| |mid_F|.
     for r in range(R):
-        e[r] += _pad(rows[r], n + nf + 4)
+        e[r] += pad(rows[r], n + nf + 4)
     rad_f = np.empty(nf)
     for f in range(nf):
         rad_f[f] = rad[free[f]]
     P = _preconditioner(M, rad_f)
-    G = _matmul(P, M)
+    G = ordered_matmul(P, M)
     d_lo = np.full(nf, -np.inf)
     d_hi = np.full(nf, np.inf)
     proven_empty = False
@@ -231,22 +225,22 @@ def _jacobi(lb, ub, mid, rad, T, t0, ec, er, A, b, free) -> bool:
             q_c += P[i, r] * g[r]
             q_r += abs(P[i, r]) * e[r]
             spill += abs(P[i, r]) * (e[r] + abs(g[r]) + m_rad[r])
-        q_r += _pad(spill, R + 2)
+        q_r += pad(spill, R + 2)
         # Row i: sum_j G_ij d_j in [q_c - q_r, q_c + q_r] with d_j = x_j - mid_j in [-rad_j, rad_j].
         total = 0.0
         for f in range(nf):
             total += abs(G[i, f]) * rad_f[f]
         bound = q_r + total
-        if abs(q_c) > succ(bound + _pad(bound, nf + 2)):
+        if abs(q_c) > succ(bound + pad(bound, nf + 2)):
             proven_empty = True
-        pad_bound = _pad(bound, nf + 3)
+        pad_bound = pad(bound, nf + 3)
         for f in range(nf):
             G_if = G[i, f]
             if abs(G_if) > PIVOT_TOL:
                 slack = succ(bound - abs(G_if) * rad_f[f] + pad_bound)
                 centre = q_c / G_if
                 width = slack / abs(G_if)
-                error = _pad(abs(centre) + width, 3)
+                error = pad(abs(centre) + width, 3)
                 c_lo, c_hi = pred(centre - width - error), succ(centre + width + error)
                 if c_lo == c_lo:
                     d_lo[f] = max(d_lo[f], c_lo)
@@ -260,7 +254,7 @@ def _jacobi(lb, ub, mid, rad, T, t0, ec, er, A, b, free) -> bool:
 
 
 @numba.njit(cache=True)
-def _matmul(X, Y):
+def ordered_matmul(X, Y):
     """``X Y`` summed in index order (BLAS would pick its own order)."""
     out = np.zeros((X.shape[0], Y.shape[1]))
     for r in range(X.shape[0]):
@@ -272,13 +266,23 @@ def _matmul(X, Y):
 
 
 @numba.njit(cache=True)
-def _matvec(X, v):
+def ordered_matvec(X, v):
     """``X v`` summed in index order."""
     out = np.zeros(X.shape[0])
     for r in range(X.shape[0]):
         for k in range(X.shape[1]):
             out[r] += X[r, k] * v[k]
     return out
+
+
+@numba.njit(cache=True)
+def tangent(x, order, T) -> None:
+    """Fill the rows of the defined variables of ``T = dx / dx_F`` at ``x`` (in order; the
+    rows of the free variables hold the identity)."""
+    for d in range(len(order)):
+        t, i, j = order[d, 0], order[d, 1], order[d, 2]
+        for f in range(T.shape[1]):
+            T[t, f] = 2.0 * x[i] * T[i, f] if j < 0 else x[j] * T[i, f] + x[i] * T[j, f]
 
 
 @numba.njit(cache=True)
@@ -294,7 +298,9 @@ def _holds_solution(lo, hi, solved, A, b, order, free, iterations, tol) -> None:
     """Newton from each box's middle (Gauss–Newton steps through the pseudo-inverse); flag the
     boxes whose end point lies in the box (to ``tol``) and solves every equation to ``tol``."""
     n, nf = lo.shape[1], len(free)
-    zero = np.zeros(n)
+    T = np.zeros((n, nf))
+    for f in range(nf):
+        T[free[f], f] = 1.0
     for box in range(lo.shape[0]):
         x = 0.5 * (lo[box] + hi[box])
         lift_definitions(x, order)
@@ -302,12 +308,12 @@ def _holds_solution(lo, hi, solved, A, b, order, free, iterations, tol) -> None:
         for f in range(nf):
             scale[f] = hi[box, free[f]] - lo[box, free[f]]
         for _ in range(iterations):
-            T = _forms(x, zero, np.abs(x), order, 0, free)[0]
-            MD = _matmul(A, T) * scale.reshape(1, nf)
-            step = _matvec(np.linalg.pinv(MD), b - _matvec(A, x))
+            tangent(x, order, T)
+            MD = ordered_matmul(A, T) * scale.reshape(1, nf)
+            step = ordered_matvec(np.linalg.pinv(MD), b - ordered_matvec(A, x))
             for f in range(nf):
                 x[free[f]] += scale[f] * step[f]
             lift_definitions(x, order)
-        residual = np.abs(b - _matvec(A, x))
+        residual = np.abs(b - ordered_matvec(A, x))
         inside = np.all((x >= lo[box] - tol) & (x <= hi[box] + tol))
         solved[box] = inside and (len(b) == 0 or residual.max() < tol)
