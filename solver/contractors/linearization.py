@@ -79,20 +79,17 @@ def _forms(mid, rad, big, order, n_levels, free):
         T[free[f], f] = 1.0
         floor += big[free[f]]
     floor = TINY * (floor + OPS_PER_LEVEL)
+    tangent(mid, order, T)
     for d in range(len(order)):
         k, i, j = order[d, 0], order[d, 1], order[d, 2]
         if j < 0:
             mi, ri = mid[i], rad[i]
-            for f in range(nf):
-                T[k, f] = 2.0 * mi * T[i, f]
             t0[k] = 2.0 * mi * t0[i] - mi * mi
             ec[k] = 2.0 * mi * ec[i] + 0.5 * (ri * ri)
             er[k] = 2.0 * abs(mi) * er[i] + 0.5 * (ri * ri)
             mag[k] = 2.0 * abs(mi) * mag[i] + mi * mi + ri * ri + floor
         else:
             mi, mj = mid[i], mid[j]
-            for f in range(nf):
-                T[k, f] = mj * T[i, f] + mi * T[j, f]
             t0[k] = mj * t0[i] + mi * t0[j] - mi * mj
             ec[k] = mj * ec[i] + mi * ec[j]
             er[k] = abs(mj) * er[i] + abs(mi) * er[j] + rad[i] * rad[j]
