@@ -38,7 +38,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None)
     if warning:
         configure_logging()
         log.warning(warning)
-    # service.access.RequestLog writes the one line per request: no uvicorn access log
+    # service.access.RequestLog writes the one line per request: no uvicorn access log. uvicorn's
+    # default loop and http ("auto") are uvloop and httptools, installed with singmap: about a
+    # quarter less CPU per request than asyncio and h11 (docs/benchmarks.md, tenth session)
     uvicorn.run("service.app:app", host=host, port=port, workers=workers or settings.api_workers,
                 access_log=False)
 
