@@ -26,7 +26,8 @@ services:
     environment:
       REDIS_URL: redis://redis:6379/0
       SINGMAP_API_TOKEN: ${SINGMAP_API_TOKEN:-}
-      # API processes behind the one port (uvicorn workers; docs/service.md, "API processes")
+      # API processes, each listening on its own SO_REUSEPORT socket of the port, so the kernel
+      # shares the connections between them (docs/service.md, "API processes")
       SINGMAP_API_WORKERS: ${SINGMAP_API_WORKERS:-2}
     ports:
       - "${SINGMAP_PORT:-8000}:8000"

@@ -343,13 +343,14 @@ def _write_text(path: Path, text: str) -> None:
         path.write_text(text, encoding="utf-8")
 
 
-def _run_serve(args: argparse.Namespace) -> None:
-    """``singmap serve``: start the API (a bad setting is a user error naming the variable)."""
+def _run_serve(args: argparse.Namespace) -> int:
+    """``singmap serve``: run the API; its exit status (a bad setting is a user error naming the
+    variable, a port that is taken one naming the address)."""
     from jobs.config import SettingsError
     from singmap.commands import serve
 
     try:
-        serve(args.host, args.port, args.workers)
+        return serve(args.host, args.port, args.workers)
     except SettingsError as err:
         raise CliError("environment", str(err)) from None
 

@@ -24,25 +24,31 @@ class ServiceError(OSError):
         super().__init__(None, message, url)
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None) -> None:
-    """Run the API with uvicorn in ``workers`` processes (default: SINGMAP_API_WORKERS) until
-    interrupted; settings from the environment, checked first (SettingsError). Warns once, here,
-    when it listens beyond loopback without a token."""
-    import uvicorn
-
+def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None) -> int:
+    """Run the API until stopped, in one process or in ``workers`` (default:
+    SINGMAP_API_WORKERS) each on its own socket of the port (singmap.serving); settings from the
+    environment, checked first (SettingsError), then the port (ServiceError when it is taken).
+    Warns once, here, when it listens beyond loopback without a token. Returns the exit
+    status."""
     from jobs.config import Settings
     from service.access import configure_logging, exposure_warning, log
+    from singmap.serving import listening, run_processes, run_server
 
     settings = Settings.from_env()
+    count = workers or settings.api_workers
+    try:
+        sock = listening(host, port)
+    except OSError as err:
+        raise ServiceError(f"{host}:{port}", f"cannot listen: {err.strerror}") from None
+    configure_logging()
+    log.info("listening on %s:%d, %d API process%s", host, port, count, "es" * (count > 1))
     warning = exposure_warning(host, settings)
     if warning:
-        configure_logging()
         log.warning(warning)
-    # service.access.RequestLog writes the one line per request: no uvicorn access log. uvicorn's
-    # default loop and http ("auto") are uvloop and httptools, installed with singmap: about a
-    # quarter less CPU per request than asyncio and h11 (docs/benchmarks.md, tenth session)
-    uvicorn.run("service.app:app", host=host, port=port, workers=workers or settings.api_workers,
-                access_log=False)
+    if count == 1:
+        return run_server(sock)
+    sock.close()  # it only checked the port: each API process listens on its own
+    return run_processes(host, port, count)
 
 
 def run_workers(processes: int | None = None, redis_url: str | None = None) -> int:

@@ -32,6 +32,11 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
+def children(pid: int) -> list[int]:
+    """The ids of a process's live child processes."""
+    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
 def start_redis(port: int, workdir: Path, *options: str) -> subprocess.Popen:
     """A redis-server on ``port`` keeping its files in ``workdir``, once it answers a PING."""
     if shutil.which("redis-server") is None:

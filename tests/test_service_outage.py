@@ -16,6 +16,7 @@ from fastapi.testclient import TestClient
 from service_support import (
     all_boxes,
     box_set,
+    children,
     free_port,
     mechanism,
     solved_records,
@@ -84,11 +85,6 @@ def test_workers_outlive_a_redis_outage(durable_redis, service_settings, fleet_f
     said = ("redis answers: restarting the RQ worker", "could not connect to Redis instance")
     assert all(any(line in log for line in said) for log in logs), logs[0][-3000:]
     assert any(said[0] in log for log in logs), logs[0][-3000:]
-
-
-def children(pid: int) -> list[int]:
-    """The ids of a process's live child processes."""
-    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
 
 
 def settle(pool: subprocess.Popen, log: Path, count: int, started: int,

@@ -1,5 +1,6 @@
 """``singmap serve`` with two API processes (``SINGMAP_API_WORKERS=2``), as an operator runs it:
-jobs end to end, /metrics, request logs and the start-up warning, whichever process answers."""
+jobs end to end, /metrics, request logs and the start-up warning, whichever process answers; a
+burst of connections shared by both, a killed process started again, SIGTERM, a taken port."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import contextlib
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -16,20 +18,22 @@ from pathlib import Path
 
 import httpx
 import pytest
-from service_support import ROOT, box_set, free_port, mechanism
+from service_support import ROOT, box_set, children, free_port, mechanism
 
 from jobs import pipeline
 from solver.model import compile_mechanism, load_mechanism
 
 STARTED = "Application startup complete."  # uvicorn's line, once per API process
 LINE = re.compile(r"singmap\.api\[(\d+)\] INFO (\S+) (\S+) (\d+) [\d.]+ ms client=\S+ job=(\S+)$")
+RESTARTED = re.compile(r"API process \d exited with status -9, restarting in 1 s")
 
 
 class Api:
-    """A running ``python -m singmap serve`` and its log."""
+    """A running ``python -m singmap serve``, its port and its log."""
 
-    def __init__(self, url: str, log: Path):
-        self.url, self.log = url, log
+    def __init__(self, proc: subprocess.Popen, port: int, log: Path):
+        self.proc, self.port, self.log = proc, port, log
+        self.url = f"http://127.0.0.1:{port}"
 
     def requests(self) -> list[tuple[str, str, str, str, str]]:
         """(pid, method, path, status, job) of every request line logged so far."""
@@ -73,7 +77,7 @@ def api(env, tmp_path) -> Iterator[Api]:
         while log.read_text().count(STARTED) < 2:
             assert time.monotonic() < deadline and proc.poll() is None, log.read_text()
             time.sleep(0.1)
-        yield Api(f"http://127.0.0.1:{port}", log)
+        yield Api(proc, port, log)
     finally:
         stop(proc)
 
@@ -87,6 +91,28 @@ def from_both(api: Api, path: str, send: Callable[[], object], most: int = 40) -
         answers.append(send())
         time.sleep(0.05)
     return answers
+
+
+def burst(api: Api, connections: int = 40) -> Counter:
+    """Open ``connections`` connections at once, then send a /healthz on each and read every
+    answer (200); how many of them each API process logged."""
+    before = len(api.requests())
+    opened = [socket.create_connection(("127.0.0.1", api.port)) for _ in range(connections)]
+    for sock in opened:
+        sock.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+    for sock in opened:
+        with sock, sock.makefile("rb") as answer:
+            assert answer.readline().split()[1] == b"200"
+    time.sleep(0.5)  # a line is written once its answer has been sent
+    return Counter(pid for pid, _, path, _, _ in api.requests()[before:] if path == "/healthz")
+
+
+def wait_for(check: Callable[[], bool], what: str, seconds: float = 60.0) -> None:
+    """Poll ``check()`` until it is true; fail naming ``what`` after ``seconds``."""
+    deadline = time.monotonic() + seconds
+    while not check():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.05)
 
 
 def test_two_api_processes_serve_jobs_end_to_end_and_agree_on_metrics(api, env, tmp_path):
@@ -152,6 +178,48 @@ def test_two_api_processes_log_each_request_once_and_warn_once(api):
     text = api.log.read_text()
     assert "HTTP/1.1" not in text  # no second, uvicorn access line per request
     assert text.count("with no SINGMAP_API_TOKEN") == 1  # from the parent, not per process
+
+
+def test_a_burst_of_connections_is_shared_by_both_api_processes(api):
+    shares = burst(api)
+    assert set(shares) == {str(pid) for pid in children(api.proc.pid)}, shares
+    assert min(shares.values()) >= 5, shares  # one listening socket each: the kernel deals them
+
+
+def test_a_killed_api_process_is_started_again_and_the_port_keeps_answering(api):
+    first, second = children(api.proc.pid)
+    os.kill(first, signal.SIGKILL)
+    wait_for(lambda: first not in children(api.proc.pid), "the killed process reaped")
+    with api.fresh() as http:
+        assert {http.get("/healthz").status_code for _ in range(20)} == {200}
+    wait_for(lambda: api.log.read_text().count(STARTED) == 3, "a third start")
+    assert len(RESTARTED.findall(api.log.read_text())) == 1, api.log.read_text()[-3000:]
+    now = children(api.proc.pid)
+    assert second in now and first not in now and len(now) == 2
+    assert set(burst(api)) == {str(pid) for pid in now}
+
+
+def test_sigterm_stops_every_api_process_and_serve_exits_0(api):
+    pids = children(api.proc.pid)
+    api.proc.send_signal(signal.SIGTERM)
+    assert api.proc.wait(timeout=30) == 0
+    assert not [pid for pid in pids if Path(f"/proc/{pid}").exists()]
+    assert api.log.read_text().count("Finished server process") == 2
+
+
+def test_serve_refuses_a_port_that_is_taken_naming_it(api, env):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        # a plain socket, and the SO_REUSEPORT sockets of another serve: neither is joined
+        for busy, workers in ((port, "1"), (port, "2"), (api.port, "2")):
+            run = subprocess.run([sys.executable, "-m", "singmap", "serve", "--port", str(busy),
+                                  "--workers", workers], env=env, cwd=ROOT, capture_output=True,
+                                 text=True, timeout=60)
+            assert run.returncode == 2, run.stderr
+            assert run.stderr == (f"singmap: error: 127.0.0.1:{busy}: cannot listen: "
+                                  "Address already in use\n")
 
 
 def test_a_bad_api_workers_setting_stops_serve_at_once_naming_it(env):

@@ -26,7 +26,8 @@ log = logging.getLogger(__name__)
 RETRY_FIRST = 1.0
 RETRY_MAX = 30.0
 POLL_SECONDS = 0.2
-STOPPED = (0, -signal.SIGTERM, -signal.SIGINT)  # exit statuses of a worker asked to stop
+STOPPED = (0, -signal.SIGTERM, -signal.SIGINT)  # exit statuses of a process asked to stop
+WORKER = [sys.executable, "-m", "worker"]  # one worker process, the pool's command
 
 
 class TaskWorker(SimpleWorker):
@@ -92,16 +93,18 @@ def recover(worker: TaskWorker) -> None:
 
 
 class Child:
-    """One worker process of a pool, started again after a pause when it dies unasked."""
+    """One process of a pool, started again after a pause when it dies unasked."""
 
-    def __init__(self, number: int, env: dict[str, str]):
-        self.number, self.env = number, env
+    def __init__(self, name: str, command: list[str], env: dict[str, str],
+                 logger: logging.Logger = log):
+        """Start ``command``; ``name`` is what ``logger``'s restart lines call it."""
+        self.name, self.command, self.env, self.log = name, command, env, logger
         self.delay = RETRY_FIRST
         self.start()
 
     def start(self) -> None:
         """Start the process."""
-        self.proc = subprocess.Popen([sys.executable, "-m", "worker"], env=self.env)
+        self.proc = subprocess.Popen(self.command, env=self.env)
         self.started = time.monotonic()
         self.restart_at: float | None = None
         self.signalled = False
@@ -126,8 +129,8 @@ class Child:
             if now - self.started > RETRY_MAX:
                 self.delay = RETRY_FIRST
             self.restart_at = now + self.delay
-            log.warning("worker %d exited with status %d, restarting in %.0f s",
-                        self.number, status, self.delay)
+            self.log.warning("%s exited with status %d, restarting in %.0f s",
+                             self.name, status, self.delay)
             self.delay = min(2 * self.delay, RETRY_MAX)
         elif now >= self.restart_at:
             self.start()
@@ -135,14 +138,19 @@ class Child:
 
 
 def run_pool(processes: int, env: dict[str, str]) -> int:
-    """Run ``processes`` worker processes, restarting any that dies abnormally, until they end.
+    """Run ``processes`` worker processes until they end (``supervise``): RQ's warm shutdown
+    lets each finish its task. Returns the worst exit status."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    return supervise([Child(f"worker {number}", WORKER, env) for number in range(processes)])
+
+
+def supervise(children: list[Child]) -> int:
+    """Watch started processes until they end, restarting any that dies abnormally.
 
     SIGTERM is passed on; Ctrl-C reaches them as the terminal's process group (the pool only
-    notes it). RQ's warm shutdown lets each finish its task, and none is restarted after a stop.
-    Returns the worst exit status.
+    notes it). None is restarted after a stop. Returns the worst exit status, a process that
+    ended as asked (STOPPED) counting as 0.
     """
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
-    children = [Child(number, env) for number in range(processes)]
     asked: list[int] = []
 
     def note(signum: int, _frame: object) -> None:
@@ -156,7 +164,8 @@ def run_pool(processes: int, env: dict[str, str]) -> int:
                 for child in children:
                     child.stop(signal.SIGTERM)
             if not any([child.check(bool(asked)) for child in children]):
-                return max(abs(child.proc.returncode) for child in children)
+                return max(0 if child.proc.returncode in STOPPED else abs(child.proc.returncode)
+                           for child in children)
             time.sleep(POLL_SECONDS)
     finally:
         for signum, handler in previous.items():
