@@ -10,7 +10,8 @@ the API here), submits ``--jobs`` copies of the mechanism at once (one connectio
 burst, back to back, until the last POST has answered. Every job is then cancelled and removed
 (DELETE twice). Goals (issue 15): POST p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per
 burst (with the CPU milliseconds the burst cost this client, the API's processes and Redis,
-which share the machine's cores) and the medians.
+which share the machine's cores, and how many of its POSTs each API process answered, from the
+request log) and the medians.
 
 The clients are httpx's by default. Their CPU is inside every time measured, since they share
 the cores with the server; ``--client raw`` sends the same requests, encoded once, over asyncio
@@ -26,9 +27,11 @@ import contextlib
 import json
 import math
 import os
+import re
 import statistics
 import tempfile
 import time
+from collections import Counter
 from collections.abc import Awaitable, Callable
 from pathlib import Path
 
@@ -36,6 +39,7 @@ import httpx
 from stack import ROOT, SINGMAP, Stack, commit, exit_on_sigterm, group_cpu_seconds, submit
 
 TIMEOUT = 900.0  # a POST that pre-paves in the request may take long under a burst
+POSTED = re.compile(r"singmap\.api\[(\d+)\] INFO POST /v1/jobs 202 .* job=(\S+)$", re.M)
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -148,6 +152,14 @@ async def burst(url: str, body: dict, jobs: int, probe_id: str, pollers: int,
         return answers, polled, time.process_time() - started
 
 
+def shares(log: Path, job_ids: list[str]) -> str:
+    """How many of the jobs' POSTs each API process answered, most first (``26/24``), from the
+    request lines of the API's log."""
+    wanted = set(job_ids)
+    counts = Counter(pid for pid, job_id in POSTED.findall(log.read_text()) if job_id in wanted)
+    return "/".join(str(count) for _, count in counts.most_common())
+
+
 def remove(client: httpx.Client, job_ids: list[str]) -> None:
     """Cancel each job, then remove its data (an ended job's DELETE)."""
     for job_id in job_ids:
@@ -176,8 +188,8 @@ def main() -> None:
           f"{commit()}, {os.cpu_count()} cores, {args.api_workers} API processes, "
           f"{args.workers} worker processes, {args.client} client, `{' '.join(SINGMAP)}`\n")
     print("| burst | POST p50 ms | POST p99 ms | POST max ms | not 202 | burst s | "
-          "GETs | GET p50 ms | GET p99 ms | CPU ms client / API / Redis |")
-    print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
+          "GETs | GET p50 ms | GET p99 ms | CPU ms client / API / Redis | POSTs per API process |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp, \
             Stack(Path(tmp), args.workers, api_workers=args.api_workers) as stack, \
@@ -193,7 +205,8 @@ def main() -> None:
                 1000 * (after - before) for before, after in zip(servers, (
                     group_cpu_seconds(stack.api.pid), group_cpu_seconds(stack.redis.pid)),
                     strict=True)]
-            remove(client, [probe, *(job_id for *_, job_id in answers if job_id)])
+            accepted = [job_id for *_, job_id in answers if job_id]
+            remove(client, [probe, *accepted])
             posts = [seconds for seconds, *_ in answers]
             refused = sum(status != 202 for _, status, _ in answers)
             row = [1000 * percentile(posts, 50), 1000 * percentile(posts, 99),
@@ -201,11 +214,12 @@ def main() -> None:
             rows.append(row)
             print(f"| {run} | {row[0]:.0f} | {row[1]:.0f} | {row[2]:.0f} | {refused} | "
                   f"{elapsed:.1f} | {len(gets)} | {row[3]:.1f} | {row[4]:.1f} | "
-                  f"{' / '.join(f'{ms:.0f}' for ms in spent)} |", flush=True)
+                  f"{' / '.join(f'{ms:.0f}' for ms in spent)} | "
+                  f"{shares(stack.workdir / 'api.log', accepted)} |", flush=True)
     p50, p99, top, get50, get99 = (statistics.median(column) for column in zip(*rows,
                                                                                 strict=True))
     print(f"| median of {len(rows)} | {p50:.0f} | {p99:.0f} | {top:.0f} | | | | {get50:.1f} | "
-          f"{get99:.1f} | |")
+          f"{get99:.1f} | | |")
 
 
 if __name__ == "__main__":
