@@ -28,7 +28,7 @@ def finds_configuration(model: Model, sigma: float,
 
 
 def warnings_of(summary: dict, complete: bool, configuration: bool | None) -> list[dict]:
-    """The warnings of a result: truncated by a limit, no configuration, boxes with no class."""
+    """The warnings of a result: truncated by a limit, or no configuration in the ranges."""
     warnings = []
     if not complete:
         warnings.append({"code": "truncated", "message": (
@@ -38,11 +38,6 @@ def warnings_of(summary: dict, complete: bool, configuration: bool | None) -> li
         warnings.append({"code": "no_configuration", "message": (
             "the mechanism has no configuration in the given ranges (it cannot be assembled "
             "there, or the ranges exclude every solution): there is nothing to classify")})
-    no_class = sum(s["boxes"] for s in summary.get("candidate_sets", ()) if not s["candidates"])
-    if no_class:
-        warnings.append({"code": "no_class", "message": (
-            f"{no_class} box(es) were left with no class: every class was excluded, which "
-            "points at a numerical problem; look at their tests")})
     return warnings
 
 
@@ -73,5 +68,10 @@ def paragraph(name: str, summary: dict, complete: bool, warnings: list[dict],
     if several:
         lines.append(f"  ambiguous: {several} boxes keep several possible classes "
                      "(see their 'candidates'; --refine-floor splits them)")
+    none = sum(s["boxes"] for s in summary.get("candidate_sets", ()) if not s["candidates"])
+    if none:
+        lines.append(f"  no singularity: {none} boxes of the cover hold no singular "
+                     "configuration (every class excluded by a complete test; the cover "
+                     "encloses the set, so some of its boxes, more at coarse sigma, miss it)")
     lines += [f"  warning: {w['message']}" for w in warnings]
     return "\n".join(lines)

@@ -13,7 +13,7 @@ from service_support import ROOT, free_port, mechanism
 import solver
 from singmap.cli import main
 from solver.legend import TYPE_MEANINGS
-from solver.report import exit_status, warnings_of
+from solver.report import exit_status, paragraph, warnings_of
 
 FOURBAR = ROOT / "examples" / "fourbar.json"
 
@@ -190,9 +190,14 @@ def test_version_and_defaults_in_help(capsys):
     assert "4 no configuration" in " ".join(capsys.readouterr().out.split())
 
 
-def test_boxes_left_with_no_class_are_a_warning_not_a_failure():
-    summary = {"candidate_sets": [{"candidates": [["RI", "IO"]], "boxes": 5},
-                                  {"candidates": [], "boxes": 2}]}
+def test_boxes_left_with_no_class_are_reported_as_free_of_singularities_not_warned():
+    summary = {"boxes": 7, "by_source": {"forward": 7},
+               "candidate_sets": [{"candidates": [["RI", "IO"]], "boxes": 5},
+                                  {"candidates": [], "boxes": 2}], "confirmed": []}
     warnings = warnings_of(summary, True, None)
-    assert [w["code"] for w in warnings] == ["no_class"] and "2 box(es)" in warnings[0]["message"]
-    assert exit_status(True, warnings) == 0
+    assert warnings == [] and exit_status(True, warnings) == 0
+    text = paragraph("m", summary, True, warnings, 1.0)
+    assert "no singularity: 2 boxes of the cover hold no singular configuration" in text
+    assert "warning" not in text
+    one_class = {**summary, "candidate_sets": summary["candidate_sets"][:1]}
+    assert "no singularity" not in paragraph("m", one_class, True, [], 1.0)
