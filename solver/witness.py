@@ -39,9 +39,6 @@ SEPARATION = 1e3
 ITERATIONS = 30
 STALL_ITERATIONS = 12
 STALL_RESIDUAL = 1e-5
-OUTSIDE = 10.0
-"""Newton gives up once a model coordinate lies outside the box by more than this many times
-the last step: steps that shrink by a factor 0.9 or faster do not bring it back."""
 EPS = float(np.finfo(float).eps)
 
 
@@ -130,11 +127,10 @@ def _metric(T, order):
 
 
 @numba.njit(cache=True)
-def _gauss_newton(A, b, order, free, x, iterations, work, address, lo, hi):
+def _gauss_newton(A, b, order, free, x, iterations, work, address):
     """The iterations of :func:`gauss_newton`, compiled: steps in the free variables in the
     metric of the start (:func:`_metric`), every defined variable re-evaluated from its
-    definition after each step; stops early once the first ``len(lo)`` variables lie outside
-    ``[lo, hi]`` by more than ``OUTSIDE`` times the last step."""
+    definition after each step."""
     m, n, nf = A.shape[0], A.shape[1], len(free)
     T = np.zeros((n, nf))
     for f in range(nf):
@@ -156,37 +152,21 @@ def _gauss_newton(A, b, order, free, x, iterations, work, address, lo, hi):
         lift_definitions(x, order)
         if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
             break
-        outside = 0.0
-        for v in range(len(lo)):
-            outside = max(outside, lo[v] - x[v], x[v] - hi[v])
-        if outside > OUTSIDE * np.max(np.abs(step)) + BOX_TOL:
-            break
     return x
 
 
-def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS,
-                 box: np.ndarray | None = None) -> np.ndarray:
+def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
     """Minimal-norm Gauss-Newton iterations on ``A x = b`` as a function of the free variables
     (y and slacks; squares and products evaluated from them), from the free part of ``x``
     (complete orthogonal factorisation, LAPACK gelsy); gives up early on a run that is not
-    converging, or, given a ``box``, one whose model coordinates are leaving it for good.  The
-    point returned satisfies every definition.  Where the linearized equations
+    converging.  The point returned satisfies every definition.  Where the linearized equations
     can be met, its first step is the one of Gauss-Newton on the whole expanded form, at a
     fraction of the cost (an ``m x n_F`` least-squares problem in place of an
     ``(m + n_def) x n_x`` one)."""
     free = system.free
     return _gauss_newton(np.ascontiguousarray(system.A, float), np.asarray(system.b, float),
                          system.definition_order, free, np.array(x, dtype=float), iterations,
-                         np.zeros(_workspace(system.A.shape[0], len(free))), DGELSY,
-                         *_model_bounds(system, box))
-
-
-def _model_bounds(system: ExpandedSystem, box: np.ndarray | None) -> tuple[np.ndarray, ...]:
-    """The bounds of a box's model coordinates (none without a box): the part of a point that
-    the sign choice of :func:`orient` leaves as it is."""
-    if box is None:
-        return np.zeros(0), np.zeros(0)
-    return np.ascontiguousarray(box[0, : system.n_q]), np.ascontiguousarray(box[1, : system.n_q])
+                         np.zeros(_workspace(system.A.shape[0], len(free))), DGELSY)
 
 
 def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
@@ -217,7 +197,7 @@ def orient(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray
 
 def polish(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray | None:
     """A solution in ``box`` reached by Newton from ``x`` (signs of the xi blocks oriented)."""
-    x = gauss_newton(system, lift(system, x[: system.n_y]), box=box)
+    x = gauss_newton(system, lift(system, x[: system.n_y]))
     if np.max(np.abs(system.residual(x)), initial=0.0) >= RESIDUAL_TOL:
         return None
     x = orient(system, box, x)

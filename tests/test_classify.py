@@ -261,31 +261,6 @@ def test_first_newton_step_is_the_expanded_forms_minimal_norm_step(classifier, t
     assert np.max(np.abs(system.residual(x))) < 1e-9
 
 
-@pytest.mark.parametrize("test", ["T7", "T8"])
-def test_newton_given_a_box_gives_up_only_on_runs_that_leave_it(classifier, test):
-    """Given a box, Newton runs as it does without one while every iterate stays in the box
-    (so no point it would find there is lost), and gives up on a run that ends far outside."""
-    system, model, n_q = classifier.system(test), classifier.model, classifier.system(test).n_q
-    rng = np.random.default_rng(7)
-    stopped = 0
-    for _ in range(20):
-        q = project(classifier.config, random_q(rng))
-        x0 = start_point(model, system, spec(test), q)
-        path = np.array([gauss_newton(system, x0, iterations=k) for k in range(1, 31)])
-        end = path[-1]
-        if np.max(np.abs(system.residual(end))) >= 1e-9:
-            continue
-        around_path = np.stack([path[:, :n_q].min(axis=0), path[:, :n_q].max(axis=0)])
-        boxed = gauss_newton(system, x0, box=system.box_from_q(*around_path))
-        np.testing.assert_array_equal(boxed, end)
-        if np.max(np.abs(end[:n_q] - x0[:n_q])) > 0.5:
-            near_start = system.box_from_q(x0[:n_q] - 0.01, x0[:n_q] + 0.01)
-            far = gauss_newton(system, x0, box=near_start)
-            assert np.max(np.abs(system.residual(far))) >= 1e-9
-            stopped += 1
-    assert stopped >= 3
-
-
 def test_box_starts_are_in_the_box_and_start_at_the_centre():
     lo, hi = np.zeros(3), np.array([1.0, 2.0, 3.0])
     starts = box_starts(lo, hi, 5)
