@@ -29,6 +29,7 @@ from service.app import create_app
 from worker.main import RETRY_FIRST
 
 OUTAGE_SECONDS = 3.0
+SIGMA = 0.02  # about 2,000 boxes: the job is still solving when Redis goes away
 
 
 class DurableRedis:
@@ -68,16 +69,16 @@ def test_workers_outlive_a_redis_outage(durable_redis, service_settings, fleet_f
     settings = service_settings.model_copy(update={"redis_url": durable_redis.url})
     workers = fleet_factory(settings).start(2)
     with TestClient(create_app(settings)) as client:
-        job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
-        info = wait_until(client, job_id, until=lambda info: info["progress"]["tasks_done"] >= 4)
-        assert info["status"] == "solving"
+        job_id = submit(client, mechanism("arm2r"), sigma=SIGMA, classify=False)
+        info = wait_until(client, job_id, until=lambda info: info["progress"]["tasks_done"] >= 2)
+        assert info["status"] == "solving", info
         durable_redis.kill()  # mid-job: the workers' tasks and RQ loops all hit the outage
         time.sleep(OUTAGE_SECONDS)
         durable_redis.start()
         info = wait_until(client, job_id)
         assert info["status"] == "done", info
         assert box_set(all_boxes(client, job_id, limit=100)) == box_set(
-            solved_records("arm2r", 0.5))
+            solved_records("arm2r", SIGMA))
     assert [worker.poll() for worker in workers] == [None, None]
     logs = [path.read_text() for path in sorted(tmp_path.glob("worker-*.log"))]
     # a worker whose task or heartbeat hit the outage restarts its RQ loop; one waiting in RQ's
