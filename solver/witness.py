@@ -10,17 +10,8 @@ complete.
 
 from __future__ import annotations
 
-import ctypes
-from functools import cache
-
 import numba
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.core import cgutils
-from numba.extending import intrinsic
-from scipy.linalg import cython_lapack
-from scipy.linalg.lapack import get_lapack_funcs
 
 from solver.classes import Class, class_of_matrix
 from solver.contractors.linearization import (
@@ -29,6 +20,7 @@ from solver.contractors.linearization import (
     ordered_matvec,
     tangent,
 )
+from solver.leastsq import min_norm_solve
 from solver.model import lift
 from solver.system import ExpandedSystem
 
@@ -39,74 +31,6 @@ SEPARATION = 1e3
 ITERATIONS = 30
 STALL_ITERATIONS = 12
 STALL_RESIDUAL = 1e-5
-EPS = float(np.finfo(float).eps)
-
-
-def _address(name: str) -> int:
-    """The address of a LAPACK routine of scipy's build (scipy.linalg.cython_lapack)."""
-    capsule = cython_lapack.__pyx_capi__[name]
-    get_name = ctypes.pythonapi.PyCapsule_GetName
-    get_name.restype, get_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
-    get_pointer = ctypes.pythonapi.PyCapsule_GetPointer
-    get_pointer.restype, get_pointer.argtypes = ctypes.c_void_p, [ctypes.py_object,
-                                                                 ctypes.c_char_p]
-    return get_pointer(capsule, get_name(capsule))
-
-
-DGELSY = _address("dgelsy")
-
-
-@intrinsic
-def _call(typingctx, address, arguments):
-    """Call the routine at ``address`` (an integer) with a tuple of addresses, each passed as a
-    pointer: a call through a run-time address keeps the caller cacheable on disk."""
-    def codegen(context, builder, signature, args):
-        """Emit the indirect call."""
-        pointer = ir.IntType(8).as_pointer()
-        values = cgutils.unpack_tuple(builder, args[1])
-        routine = ir.FunctionType(ir.VoidType(), [pointer] * len(values))
-        target = builder.inttoptr(args[0], routine.as_pointer())
-        builder.call(target, [builder.inttoptr(v, pointer) for v in values])
-        return context.get_dummy_value()
-    return types.void(address, arguments), codegen
-
-
-@cache
-def _workspace(m: int, n: int) -> int:
-    """dgelsy's optimal workspace size for ``m x n`` systems with one right side."""
-    gelsy_lwork = get_lapack_funcs(("gelsy_lwork",), dtype=np.float64)[0]
-    work, info = gelsy_lwork(m, n, 1, EPS)
-    if info != 0:
-        raise ValueError(f"dgelsy workspace query failed for {m} x {n} (info {info})")
-    return int(work)
-
-
-@numba.njit(cache=True)
-def _step(J: np.ndarray, F: np.ndarray, work: np.ndarray, address: int) -> np.ndarray:
-    """The minimal-norm least-squares solution ``s`` of ``J s = -F`` by LAPACK dgelsy
-    (complete orthogonal factorisation, rcond = machine epsilon), as ``scipy.linalg.lstsq(J,
-    -F, lapack_driver="gelsy")`` gives it; ``address`` is dgelsy's (``DGELSY``)."""
-    m, n = J.shape
-    a = np.asfortranarray(J)
-    rhs = np.zeros(max(m, n))
-    rhs[:m] = -F
-    pivots = np.zeros(n, np.int32)
-    ints = np.array([m, n, 1, m, max(m, n), 0, len(work), 0], np.int32)
-    rcond = np.array([EPS])
-    at = ints.ctypes.data
-    _call(address, (at, at + 4, at + 8, a.ctypes.data, at + 12, rhs.ctypes.data, at + 16,
-                    pivots.ctypes.data, rcond.ctypes.data, at + 20, work.ctypes.data, at + 24,
-                    at + 28))
-    if ints[7] < 0:
-        raise ValueError("dgelsy rejected an argument")
-    return rhs[:n].copy()
-
-
-def min_norm_step(J: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """The minimal-norm least-squares solution ``s`` of ``J s = -F`` (see :func:`_step`)."""
-    m, n = J.shape
-    return _step(np.ascontiguousarray(J, float), np.asarray(F, float),
-                 np.zeros(_workspace(m, n)), DGELSY)
 
 
 @numba.njit(cache=True)
@@ -127,7 +51,7 @@ def _metric(T, order):
 
 
 @numba.njit(cache=True)
-def _gauss_newton(A, b, order, free, x, iterations, work, address):
+def _gauss_newton(A, b, order, free, x, iterations):
     """The iterations of :func:`gauss_newton`, compiled: steps in the free variables in the
     metric of the start (:func:`_metric`), every defined variable re-evaluated from its
     definition after each step."""
@@ -146,7 +70,7 @@ def _gauss_newton(A, b, order, free, x, iterations, work, address):
         if k:
             tangent(x, order, T)
         J = ordered_matmul(A, T)
-        step = R_inv @ _step(np.ascontiguousarray(J @ R_inv), F, work, address)
+        step = R_inv @ min_norm_solve(J @ R_inv, -F)
         for f in range(nf):
             x[free[f]] += step[f]
         lift_definitions(x, order)
@@ -158,15 +82,14 @@ def _gauss_newton(A, b, order, free, x, iterations, work, address):
 def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
     """Minimal-norm Gauss-Newton iterations on ``A x = b`` as a function of the free variables
     (y and slacks; squares and products evaluated from them), from the free part of ``x``
-    (complete orthogonal factorisation, LAPACK gelsy); gives up early on a run that is not
+    (``solver.leastsq``: a complete orthogonal factorisation); gives up early on a run that is not
     converging.  The point returned satisfies every definition.  Where the linearized equations
     can be met, its first step is the one of Gauss-Newton on the whole expanded form, at a
     fraction of the cost (an ``m x n_F`` least-squares problem in place of an
     ``(m + n_def) x n_x`` one)."""
     free = system.free
     return _gauss_newton(np.ascontiguousarray(system.A, float), np.asarray(system.b, float),
-                         system.definition_order, free, np.array(x, dtype=float), iterations,
-                         np.zeros(_workspace(system.A.shape[0], len(free))), DGELSY)
+                         system.definition_order, free, np.array(x, dtype=float), iterations)
 
 
 def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:

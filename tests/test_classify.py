@@ -17,7 +17,6 @@ from solver.witness import (
     clear_ranks,
     find_point,
     gauss_newton,
-    min_norm_step,
     project,
     start_point,
     witness,
@@ -230,16 +229,6 @@ def test_refine_separates_the_classes_meeting_at_a_crossing(model, classifier):
         assert set(r.confirmed) <= set(r.candidates)
         if len(r.candidates) == 3:
             assert np.all(lo <= q + 1e-9) and np.all(q <= hi + 1e-9)
-
-
-@pytest.mark.parametrize("m, n, rank", [(20, 26, 20), (26, 20, 20), (12, 12, 7), (30, 40, 25)])
-def test_newton_step_is_lstsq_gelsy_exactly(m, n, rank):
-    """The direct dgelsy call gives scipy's minimal-norm step bit for bit, rank-deficient too."""
-    rng = np.random.default_rng(m * n + rank)
-    J = rng.standard_normal((m, rank)) @ rng.standard_normal((rank, n))
-    F = rng.standard_normal(m)
-    expected = scipy.linalg.lstsq(J, -F, lapack_driver="gelsy", check_finite=False)[0]
-    assert np.array_equal(min_norm_step(J, F), expected)
 
 
 @pytest.mark.parametrize("test", ["T7", "T8"])

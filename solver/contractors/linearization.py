@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from solver.interval import TINY, maxnum, minnum, pad, pred, succ
+from solver.leastsq import min_norm_solve
 from solver.system import ExpandedSystem
 
 PIVOT_TOL = 1e-9
@@ -292,7 +293,7 @@ def lift_definitions(x, order) -> None:
 
 @numba.njit(cache=True)
 def _holds_solution(lo, hi, solved, A, b, order, free, iterations, tol) -> None:
-    """Newton from each box's middle (Gauss–Newton steps through the pseudo-inverse); flag the
+    """Newton from each box's middle (minimal-norm Gauss–Newton steps); flag the
     boxes whose end point lies in the box (to ``tol``) and solves every equation to ``tol``."""
     n, nf = lo.shape[1], len(free)
     T = np.zeros((n, nf))
@@ -307,7 +308,7 @@ def _holds_solution(lo, hi, solved, A, b, order, free, iterations, tol) -> None:
         for _ in range(iterations):
             tangent(x, order, T)
             MD = ordered_matmul(A, T) * scale.reshape(1, nf)
-            step = ordered_matvec(np.linalg.pinv(MD), b - ordered_matvec(A, x))
+            step = min_norm_solve(MD, b - ordered_matvec(A, x))
             for f in range(nf):
                 x[free[f]] += scale[f] * step[f]
             lift_definitions(x, order)
