@@ -21,19 +21,33 @@ RELATIVE_MARGIN = 1e-9
 
 
 @numba.njit(cache=True)
-def _margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, right: bool) -> float:
-    """:func:`weyl_margin`, compiled."""
-    d = M0.shape[1] if right else M0.shape[0]
+def _spectra(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float]:
+    """The singular values of ``M0`` and the raised ``||D||_2`` of its box (``inf`` if ``D`` is
+    not finite); shared by both kernel sides of a matrix."""
+    D = np.maximum(hi - M0, M0 - lo)
+    if M0.size == 0 or not np.all(np.isfinite(D)):
+        return np.zeros(0), np.inf
+    sv = np.linalg.svd(np.ascontiguousarray(M0), False)[1]
+    return sv, np.linalg.svd(np.ascontiguousarray(D), False)[1][0] * (1.0 + RELATIVE_MARGIN)
+
+
+@numba.njit(cache=True)
+def _side_margin(shape: tuple[int, int], sv: np.ndarray, perturbation: float,
+                 right: bool) -> float:
+    """The margin of one kernel side from :func:`_spectra`'s figures."""
+    d = shape[1] if right else shape[0]
     if d == 0:
         return np.inf
-    if d > min(M0.shape[0], M0.shape[1]):
+    if d > min(shape[0], shape[1]) or not np.isfinite(perturbation):
         return -np.inf
-    D = np.maximum(hi - M0, M0 - lo)
-    if not np.all(np.isfinite(D)):
-        return -np.inf
-    sv = np.linalg.svd(np.ascontiguousarray(M0), False)[1]
-    perturbation = np.linalg.svd(np.ascontiguousarray(D), False)[1][0] * (1.0 + RELATIVE_MARGIN)
     return sv[d - 1] - perturbation - RELATIVE_MARGIN * max(1.0, sv[0])
+
+
+@numba.njit(cache=True)
+def _margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, right: bool) -> float:
+    """:func:`weyl_margin`, compiled."""
+    sv, perturbation = _spectra(M0, lo, hi)
+    return _side_margin(M0.shape, sv, perturbation, right)
 
 
 def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> float:
@@ -50,13 +64,14 @@ def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> fl
 @numba.njit(cache=True)
 def _margins(L0, L_lo, L_hi, columns):
     """The margins of every ``(matrix, side)`` of :data:`MATRICES` x :data:`SIDES`, the
-    matrices given by their ``columns`` of L."""
+    matrices given by their ``columns`` of L (two SVDs per matrix, for both sides)."""
     out = np.empty(2 * len(columns))
     for m in range(len(columns)):
         cols = columns[m]
-        M0, lo, hi = L0[:, cols], L_lo[:, cols], L_hi[:, cols]
-        out[2 * m] = _margin(M0, lo, hi, False)
-        out[2 * m + 1] = _margin(M0, lo, hi, True)
+        M0 = L0[:, cols]
+        sv, perturbation = _spectra(M0, L_lo[:, cols], L_hi[:, cols])
+        out[2 * m] = _side_margin(M0.shape, sv, perturbation, False)
+        out[2 * m + 1] = _side_margin(M0.shape, sv, perturbation, True)
     return out
 
 

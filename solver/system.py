@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import numba
 import numpy as np
 
 
@@ -21,6 +22,28 @@ class NonFiniteError(ValueError):
     def __init__(self, variable: str, message: str):
         super().__init__(f"{variable}: {message}")
         self.variable = variable
+
+
+@numba.njit(cache=True)
+def lift_definitions(x, order) -> None:
+    """Set every defined variable of a point from its definition, in place."""
+    for d in range(len(order)):
+        k, i, j = order[d, 0], order[d, 1], order[d, 2]
+        x[k] = x[i] * x[i] if j < 0 else x[i] * x[j]
+
+
+@numba.njit(cache=True)
+def lift_point(x, order, cols, rows, A, b) -> None:
+    """Complete a point whose y variables are set, in place: the definitions in order, then
+    each slack from the one linear row that fixes it (its other variables all set)."""
+    lift_definitions(x, order)
+    for t in range(len(cols)):
+        r, c = rows[t], cols[t]
+        total = b[r]
+        for k in range(A.shape[1]):
+            if k != c:
+                total -= A[r, k] * x[k]
+        x[c] = total / A[r, c]
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,15 +14,10 @@ import numba
 import numpy as np
 
 from solver.classes import Class, class_of_matrix
-from solver.contractors.linearization import (
-    lift_definitions,
-    ordered_matmul,
-    ordered_matvec,
-    tangent,
-)
+from solver.contractors.linearization import ordered_matmul, ordered_matvec, tangent
 from solver.leastsq import min_norm_solve
 from solver.model import lift
-from solver.system import ExpandedSystem
+from solver.system import ExpandedSystem, lift_definitions
 
 RESIDUAL_TOL = 1e-9
 BOX_TOL = 1e-9
@@ -138,17 +133,19 @@ def kernel_positions(model, kernel, other) -> tuple[np.ndarray, np.ndarray]:
     return at_mine, at_theirs
 
 
-def smallest_direction(K: np.ndarray, constraints: list[np.ndarray]) -> np.ndarray:
-    """The unit vector ``v`` orthogonal to ``constraints`` that minimizes ``|K v|``."""
+@numba.njit(cache=True)
+def smallest_direction(K: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """The unit vector ``v`` orthogonal to the rows of ``C`` that minimizes ``|K v|``."""
     k = K.shape[1]
-    if constraints:
-        C = np.array(constraints)
-        Q = np.linalg.svd(C, full_matrices=True)[2][np.linalg.matrix_rank(C) :].T
+    if C.shape[0]:
+        Q = np.ascontiguousarray(np.linalg.svd(C, True)[2][np.linalg.matrix_rank(C):].T)
     else:
         Q = np.eye(k)
     if Q.shape[1] == 0:
         return np.zeros(k)
-    v = np.linalg.svd(K @ Q, full_matrices=True)[2][-1]
+    if K.shape[0] == 0:
+        return Q[:, -1].copy()
+    v = np.linalg.svd(np.ascontiguousarray(K) @ Q, True)[2][-1]
     return Q @ v
 
 
@@ -175,7 +172,8 @@ def start_point(model, system: ExpandedSystem, spec, q: np.ndarray) -> np.ndarra
                 row = np.zeros(K.shape[1])
                 row[mine] = chosen[other][theirs]
                 constraints.append(row)
-        chosen[kernel.name] = smallest_direction(K, constraints)
+        C = np.array(constraints) if constraints else np.zeros((0, K.shape[1]))
+        chosen[kernel.name] = smallest_direction(np.ascontiguousarray(K, float), C)
         x[system.xi_index[kernel.name]] = chosen[kernel.name]
     return lift(system, x[: system.n_y])
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from solver.interval import TINY, maxnum, minnum, pad, pred, succ
 from solver.leastsq import min_norm_solve
-from solver.system import ExpandedSystem
+from solver.system import ExpandedSystem, lift_definitions
 
 PIVOT_TOL = 1e-9
 OPS_PER_LEVEL = 4  # rounded operations per definition step of an affine form (at most)
@@ -281,14 +281,6 @@ def tangent(x, order, T) -> None:
         t, i, j = order[d, 0], order[d, 1], order[d, 2]
         for f in range(T.shape[1]):
             T[t, f] = 2.0 * x[i] * T[i, f] if j < 0 else x[j] * T[i, f] + x[i] * T[j, f]
-
-
-@numba.njit(cache=True)
-def lift_definitions(x, order) -> None:
-    """Set every defined variable of a point from its definition, in place."""
-    for d in range(len(order)):
-        k, i, j = order[d, 0], order[d, 1], order[d, 2]
-        x[k] = x[i] * x[i] if j < 0 else x[i] * x[j]
 
 
 @numba.njit(cache=True)

@@ -11,7 +11,7 @@ from solver.model.compile import Model
 from solver.model.mechanism import MechanismError
 from solver.model.poly import Poly
 from solver.model.quadratic import expand
-from solver.system import ExpandedSystem, NonFiniteError
+from solver.system import ExpandedSystem, NonFiniteError, lift_point
 
 SYMMETRY_SEED = 2026
 
@@ -156,9 +156,5 @@ def lift(system: ExpandedSystem, y: np.ndarray) -> np.ndarray:
     (linear) equations -- a consistent starting point for Newton or a check."""
     x = np.zeros(system.n_x)
     x[: system.n_y] = y
-    for k, i, j in system.definition_levels:
-        x[k] = x[i] * x[j]
-    cols, rows = system.slack_rows
-    if len(cols):
-        x[cols] = (system.b[rows] - system.A[rows] @ x) / system.A[rows, cols]
+    lift_point(x, system.definition_order, *system.slack_rows, system.A, system.b)
     return x
