@@ -118,15 +118,16 @@ def min_norm_solve(J: np.ndarray, rhs: np.ndarray, rcond: float = RCOND) -> np.n
         for j in range(k + 1, r):
             total -= C[j, k] * z[j]
         z[k] = total / C[k, k]
-    for k in range(r if extra else 0):
-        u = U[k]
-        dot = z[k]
-        for t in range(extra):
-            dot += u[1 + t] * z[r + t]
-        dot *= taus[k]
-        z[k] -= dot
-        for t in range(extra):
-            z[r + t] -= dot * u[1 + t]
+    if extra:
+        for k in range(r):
+            u = U[k]
+            dot = z[k]
+            for t in range(extra):
+                dot += u[1 + t] * z[r + t]
+            dot *= taus[k]
+            z[k] -= dot
+            for t in range(extra):
+                z[r + t] -= dot * u[1 + t]
     s = np.empty(n)
     for j in range(n):
         s[piv[j]] = z[j]

@@ -135,7 +135,8 @@ def kernel_positions(model, kernel, other) -> tuple[np.ndarray, np.ndarray]:
 
 @numba.njit(cache=True)
 def smallest_direction(K: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """The unit vector ``v`` orthogonal to the rows of ``C`` that minimizes ``|K v|``."""
+    """The unit vector ``v`` orthogonal to the rows of ``C`` that minimizes ``|K v|`` (``K``
+    contiguous)."""
     k = K.shape[1]
     if C.shape[0]:
         Q = np.ascontiguousarray(np.linalg.svd(C, True)[2][np.linalg.matrix_rank(C):].T)
@@ -145,7 +146,7 @@ def smallest_direction(K: np.ndarray, C: np.ndarray) -> np.ndarray:
         return np.zeros(k)
     if K.shape[0] == 0:
         return Q[:, -1].copy()
-    v = np.linalg.svd(np.ascontiguousarray(K) @ Q, True)[2][-1]
+    v = np.linalg.svd(K @ Q, True)[2][-1]
     return Q @ v
 
 
