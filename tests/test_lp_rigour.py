@@ -67,17 +67,17 @@ def test_relaxation_rows_hold_exactly_at_every_point_of_the_box(ix, iy, sx, sy) 
 @settings(max_examples=60, deadline=None)
 @given(st.floats(-1.2, 1.2), st.floats(0.05, 1.0), st.integers(0, 2), st.sampled_from([1.0, -1.0]))
 def test_safe_bound_is_below_every_feasible_point_and_near_the_optimum(centre, half, j, sense):
-    """The Neumaier–Shcherbina bound of ``min sense * x_j`` over Viviani's relaxation never
-    exceeds ``sense * x_j`` at a true solution in the box, and is within 1e-6 of HiGHS's
-    optimum (it is a bound, not a loose guess)."""
+    """The Neumaier–Shcherbina bound of ``min sense * x_j`` over Viviani's relaxation, from
+    HiGHS's duals, never exceeds ``sense * x_j`` at a true solution in the box, and is within
+    1e-6 of HiGHS's optimum (it is a bound, not a loose guess)."""
     system = viviani()
     lp = LPShrink(system)
     lo, hi = system.lo.copy(), system.hi.copy()
     lo[0], hi[0] = centre - half, centre + half
     lp._pass_box(lo, hi)
-    if lp._solve(j, sense) != "optimal":
+    if lp._solve_highs(j, sense) != "optimal":
         return
-    x, y = lp._point(), lp._duals()
+    x, y = lp.x, lp.y
     c = np.zeros(system.n_x)
     c[j] = sense
     bound = lp.safe_lower_bound(c, y, lo, hi)

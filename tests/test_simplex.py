@@ -107,9 +107,10 @@ def shrunk_boxes(lp: LPShrink, boxes: list[tuple[np.ndarray, np.ndarray]]) -> li
 
 
 @pytest.mark.parametrize("make", [viviani, lambda: circle_line(0.3)])
-def test_the_shrink_agrees_with_its_highs_fallback(make, monkeypatch) -> None:
+def test_the_shrink_agrees_with_its_highs_fallback(make) -> None:
     """Random sub-boxes shrunk with the compiled simplex and with HiGHS alone (the fallback
-    forced) end within 1e-6 of each other and empty the same boxes."""
+    forced: a simplex allowed no iteration fails on every LP) end within 1e-6 of each other and
+    empty the same boxes."""
     system = make()
     rng = np.random.default_rng(3)
     boxes = []
@@ -120,8 +121,7 @@ def test_the_shrink_agrees_with_its_highs_fallback(make, monkeypatch) -> None:
         hi[: system.n_y] = np.maximum(a, b)[: system.n_y]
         boxes.append((lo, hi))
     ours = shrunk_boxes(LPShrink(system), boxes)
-    monkeypatch.setattr(simplex, "dual_simplex", lambda *args: (simplex.FAILED, 0))
-    fallback_lp = LPShrink(system)
+    fallback_lp = LPShrink(system, max_iterations=0)
     theirs = shrunk_boxes(fallback_lp, boxes)
     assert fallback_lp.fallbacks > 0
     assert [s is None for s in ours] == [s is None for s in theirs]

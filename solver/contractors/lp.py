@@ -3,9 +3,11 @@
 Per box the relaxation rows are set anew from the box (so a box's result depends on the box
 alone) and every LP ``min +-x_j`` is solved by the compiled dual simplex
 (``solver.contractors.simplex``), from the system's basis of equations and column bounds; HiGHS
-gets the box's model only where that simplex fails.  Rows, in order: the linear equations
-``A x = b``; per square ``x_k = x_i**2`` on ``[v, u]`` the tangents at ``v`` and ``u`` and the
-secant; per product ``x_k = x_i x_j`` the four McCormick inequalities.
+gets the box's model only where that simplex fails.  The whole loop over a box's LPs (solve,
+proof, bound update) is compiled; it hands back to Python only for such a fallback.  Rows, in
+order: the linear equations ``A x = b``; per square ``x_k = x_i**2`` on ``[v, u]`` the tangents
+at ``v`` and ``u`` and the secant; per product ``x_k = x_i x_j`` the four McCormick
+inequalities.
 
 Rigour (nothing here trusts either solver's tolerances):
 
@@ -32,7 +34,7 @@ import numba
 import numpy as np
 
 from solver.contractors import simplex
-from solver.interval import TINY, down, gamma, pred, up
+from solver.interval import TINY, gamma, pred, succ
 from solver.system import ExpandedSystem
 
 GRID = 2.0**-32
@@ -41,12 +43,8 @@ DUAL_SIMPLEX = 1
 ATTAINED_TOL = 1e-9
 MIN_GAIN = 1e-3
 _INF = highspy.kHighsInf
-
-
-def _outward_grid(lo: float, hi: float) -> tuple[float, float]:
-    """Round a bound pair outward onto a fixed grid (a box's bounds then do not depend on the
-    last bits of the multipliers the LP solver returned)."""
-    return float(np.floor(lo / GRID) * GRID), float(np.ceil(hi / GRID) * GRID)
+# How the compiled loop over a box's LPs ends.
+EMPTY, DONE, FALLBACK = 0, 1, 2
 
 
 def _quiet_highs() -> highspy.Highs:
@@ -67,8 +65,10 @@ def _quiet_highs() -> highspy.Highs:
 class LPShrink:
     """Shrink a box of one system by minimising and maximising its y variables."""
 
-    def __init__(self, system: ExpandedSystem):
+    def __init__(self, system: ExpandedSystem, max_iterations: int = simplex.MAX_ITERATIONS):
+        """``max_iterations`` caps the compiled simplex per LP; past it, HiGHS solves the LP."""
         self.system = system
+        self.max_iterations = max_iterations
         self.n_lin = system.A.shape[0]
         self.n_sq = len(system.squares)
         self.lps = 0
@@ -111,7 +111,8 @@ class LPShrink:
         self.d_tiny = 4.0 * (self.col_terms + 2) * 2.0**-1074
         self.cost = np.zeros(s.n_x)
         self.integrality = np.zeros(s.n_x, dtype=np.int32)
-        self.cost_col = 0
+        self.squares = s.squares.reshape(-1, 2).astype(np.int64)
+        self.products = s.products.reshape(-1, 3).astype(np.int64)
         self.x = np.zeros(s.n_x)
         self.y = np.zeros(self.n_row)
         self.state = simplex.new_state(s.n_x, self.n_row)
@@ -119,32 +120,8 @@ class LPShrink:
 
     def _relaxation_rows(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Set the tangent/secant and McCormick rows of the box, valid in exact arithmetic."""
-        s, value, row_lo, row_hi = self.system, self.value, self.row_lo, self.row_hi
-        r = self.n_lin
-        if self.n_sq:
-            i = s.squares[:, 1]
-            v, u = lo[i], hi[i]
-            slope = u + v
-            # x_k - 2 v x_i >= -v^2, x_k - 2 u x_i >= -u^2, x_k - (u + v) x_i <= -u v; the
-            # rounded slope's error (at most half an ulp) times |x_i| <= max(|u|, |v|) is added.
-            slope_error = up(0.5 * np.spacing(np.abs(slope)) * np.maximum(np.abs(u), np.abs(v)))
-            value[self.sq_pos] = -np.stack([2.0 * v, 2.0 * u, slope], axis=1)
-            inf = np.full_like(v, _INF)
-            row_lo[r : r + 3 * self.n_sq] = np.stack([-up(v * v), -up(u * u), -inf],
-                                                     axis=1).ravel()
-            row_hi[r : r + 3 * self.n_sq] = np.stack([inf, inf, up(up(-(u * v)) + slope_error)],
-                                                     axis=1).ravel()
-            r += 3 * self.n_sq
-        if len(s.products):
-            i, j = s.products[:, 1], s.products[:, 2]
-            a, b, c, d = lo[i], hi[i], lo[j], hi[j]
-            # x_k >= c x_i + a x_j - a c ; x_k >= d x_i + b x_j - b d
-            # x_k <= d x_i + a x_j - a d ; x_k <= c x_i + b x_j - b c
-            value[self.pr_pos + 1] = -np.stack([c, d, d, c], axis=1)
-            value[self.pr_pos + 2] = -np.stack([a, b, a, b], axis=1)
-            inf = np.full_like(a, _INF)
-            row_lo[r:] = np.stack([down(-(a * c)), down(-(b * d)), -inf, -inf], axis=1).ravel()
-            row_hi[r:] = np.stack([inf, inf, up(-(a * d)), up(-(b * c))], axis=1).ravel()
+        _relaxation(lo, hi, self.squares, self.products, self.sq_pos, self.pr_pos, self.n_lin,
+                    self.value, self.row_lo, self.row_hi)
 
     def _pass_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Set up the LP of the box ``[lo, hi]``: bounds and relaxation rows.
@@ -157,56 +134,24 @@ class LPShrink:
         self.norms = simplex.row_norms(self.start, self.end, self.value)
         self.box = (lo, hi)
         self.hint = lo.copy()
-        self.highs_passed = False
 
-    def _pass_highs(self) -> None:
-        """Pass the box's current LP (bounds as shrunk so far) to HiGHS."""
-        lo, hi = self.box
-        self.cost[:] = 0.0
-        self.cost_col = 0
-        s = self.system
-        status = self.h.passModel(s.n_x, self.n_row, len(self.index), 2, 1, 0.0, self.cost, lo,
-                                  hi, self.row_lo, self.row_hi, self.start, self.index,
-                                  self.value, self.integrality)
-        if status == highspy.HighsStatus.kError:
-            raise RuntimeError(f"HiGHS refused the LP of a box: {status}")
-        self.highs_passed = True
-
-    def _set_bounds(self, j: int) -> None:
-        """Tell HiGHS (if it holds the box) of a shrunk bound of variable ``j``."""
-        if self.highs_passed:
-            lo, hi = self.box
-            self.h.changeColBounds(j, lo[j], hi[j])
-
-    def _solve(self, col: int, sense: float) -> str:
-        """Optimise ``sense * x_col``; return the model status ("optimal", "infeasible" or
-        "unknown").  The compiled simplex first; HiGHS where it fails or where its
-        "infeasible" comes without a checked Farkas ray."""
-        t0 = time.perf_counter()
-        lo, hi = self.box
-        status, _ = simplex.dual_simplex(self.start, self.end, self.index, self.value,
-                                         self.norms, self.row_lo, self.row_hi, lo, hi, col,
-                                         sense, self.hint, self.start_basis, self.state,
-                                         self.x, self.y)
-        self.lps += 1
-        self.seconds += time.perf_counter() - t0
-        if status == simplex.OPTIMAL:
-            self.hint[:] = self.x
-            return "optimal"
-        if status == simplex.INFEASIBLE and self._ray_proves_empty(self.y):
-            return "infeasible"
-        self.fallbacks += 1
-        return self._solve_highs(col, sense)
+    def _rows(self) -> tuple:
+        """The box's LP rows in CSR form with their bounds, as the compiled code takes them."""
+        return self.start, self.end, self.index, self.value, self.row_lo, self.row_hi
 
     def _solve_highs(self, col: int, sense: float) -> str:
-        """Optimise ``sense * x_col`` with HiGHS; its point and duals replace the simplex's."""
-        h = self.h
-        if not self.highs_passed:
-            self._pass_highs()
-        if col != self.cost_col:
-            h.changeColCost(self.cost_col, 0.0)
-            self.cost_col = col
-        h.changeColCost(col, sense)
+        """Optimise ``sense * x_col`` over the box's LP (bounds as shrunk so far) with HiGHS;
+        return the model status ("optimal", "infeasible", "uncertified" or "unknown").  Its
+        point and row duals go to ``x`` and ``y``."""
+        lo, hi = self.box
+        s, h = self.system, self.h
+        self.cost[:] = 0.0
+        self.cost[col] = sense
+        status = h.passModel(s.n_x, self.n_row, len(self.index), 2, 1, 0.0, self.cost, lo, hi,
+                             self.row_lo, self.row_hi, self.start, self.index, self.value,
+                             self.integrality)
+        if status == highspy.HighsStatus.kError:
+            raise RuntimeError(f"HiGHS refused the LP of a box: {status}")
         t0 = time.perf_counter()
         h.run()
         self.seconds += time.perf_counter() - t0
@@ -214,20 +159,12 @@ class LPShrink:
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kOptimal:
             solution = h.getSolution()
-            self.x[:] = np.fromiter(solution.col_value, float, self.system.n_x)
+            self.x[:] = np.fromiter(solution.col_value, float, s.n_x)
             self.y[:] = np.fromiter(solution.row_dual, float, self.n_row)
             return "optimal"
         if status == highspy.HighsModelStatus.kInfeasible:
             return "infeasible" if self._highs_ray_proves_empty() else "uncertified"
         return "unknown"
-
-    def _point(self) -> np.ndarray:
-        """The optimal point of the last LP (a hint: never used as a bound)."""
-        return self.x
-
-    def _duals(self) -> np.ndarray:
-        """The row multipliers of the last LP."""
-        return self.y
 
     def safe_lower_bound(self, c: np.ndarray, y: np.ndarray, lo: np.ndarray,
                          hi: np.ndarray) -> float:
@@ -243,9 +180,7 @@ class LPShrink:
     def _ray_proves_empty(self, ray: np.ndarray) -> bool:
         """Whether the row multipliers ``ray`` (either sign) prove the box's LP infeasible: the
         proven lower bound of ``min 0`` over the relaxation is above zero."""
-        lo, hi = self.box
-        zero = np.zeros(self.system.n_x)
-        return any(self.safe_lower_bound(zero, sign * ray, lo, hi) > 0.0 for sign in (1.0, -1.0))
+        return _ray_proves_empty(*self._rows(), ray, *self.box, self.d_gamma, self.d_tiny)
 
     def _highs_ray_proves_empty(self) -> bool:
         """Whether a dual ray from HiGHS proves the LP infeasible (the primal simplex that found
@@ -272,46 +207,154 @@ class LPShrink:
         """
         lo, hi = lo.copy(), hi.copy()
         self._pass_box(lo, hi)
-        n_y, n_x = self.system.n_y, self.system.n_x
+        n_y = self.system.n_y
         done_lo = (hi[:n_y] - lo[:n_y]) <= min_width
         done_hi = done_lo.copy()
-        for j in np.argsort(lo[:n_y] - hi[:n_y], kind="stable")[:max_vars]:
-            for sense, done in ((1.0, done_lo), (-1.0, done_hi)):
-                if done[j]:
-                    continue
-                status = self._solve(int(j), sense)
-                if status == "infeasible":
-                    return None
-                if status == "uncertified":
-                    self.uncertified += 1
-                    continue
-                if status != "optimal":
-                    continue
-                x = self._point()
-                done_lo |= x[:n_y] <= lo[:n_y] + ATTAINED_TOL
-                done_hi |= x[:n_y] >= hi[:n_y] - ATTAINED_TOL
-                done[j] = True
-                gain = sense * (x[j] - (lo[j] if sense > 0 else hi[j]))
-                if gain <= MIN_GAIN * (hi[j] - lo[j]):
-                    continue  # not worth a proof: the bound is left as it was
-                c = np.zeros(n_x)
-                c[j] = sense
-                bound = self.safe_lower_bound(c, self._duals(), lo, hi)
-                if sense > 0:
-                    new = _outward_grid(bound, bound)[0]
-                    if new > hi[j]:
-                        return None
-                    if new > lo[j]:
-                        lo[j] = new
-                        self._set_bounds(int(j))
-                else:
-                    new = _outward_grid(-bound, -bound)[1]
-                    if new < lo[j]:
-                        return None
-                    if new < hi[j]:
-                        hi[j] = new
-                        self._set_bounds(int(j))
-        return lo, hi
+        order = np.argsort(lo[:n_y] - hi[:n_y], kind="stable")[:max_vars]
+        t = 0
+        while True:
+            t0 = time.perf_counter()
+            outcome, t, lps = _shrink_box(order, t, lo, hi, done_lo, done_hi, *self._rows(),
+                                          self.norms, self.hint, self.start_basis, self.state,
+                                          self.x, self.y, self.max_iterations, self.d_gamma,
+                                          self.d_tiny)
+            self.lps += lps
+            self.seconds += time.perf_counter() - t0
+            if outcome == EMPTY:
+                return None
+            if outcome == DONE:
+                return lo, hi
+            if not self._fall_back(int(order[t // 2]), 1.0 - 2.0 * (t % 2), done_lo, done_hi):
+                return None
+            t += 1
+
+    def _fall_back(self, j: int, sense: float, done_lo: np.ndarray, done_hi: np.ndarray) -> bool:
+        """Solve the LP the compiled simplex failed on with HiGHS and use its optimum like the
+        simplex's; False if the box is proven empty."""
+        self.fallbacks += 1
+        status = self._solve_highs(j, sense)
+        if status == "infeasible":
+            return False
+        if status == "uncertified":
+            self.uncertified += 1
+        if status != "optimal":
+            return True
+        return _use_optimum(j, sense, self.x, self.y, *self.box, done_lo, done_hi,
+                            *self._rows(), self.d_gamma, self.d_tiny)
+
+
+@numba.njit(cache=True)
+def _relaxation(lo, hi, squares, products, sq_pos, pr_pos, n_lin, value, row_lo,
+                row_hi) -> None:
+    """The relaxation rows of :meth:`LPShrink._relaxation_rows`, compiled."""
+    r = n_lin
+    for t in range(len(squares)):
+        i = squares[t, 1]
+        v, u = lo[i], hi[i]
+        slope = u + v
+        # x_k - 2 v x_i >= -v^2, x_k - 2 u x_i >= -u^2, x_k - (u + v) x_i <= -u v; the
+        # rounded slope's error (at most half an ulp) times |x_i| <= max(|u|, |v|) is added.
+        slope_error = succ(0.5 * np.spacing(abs(slope)) * max(abs(u), abs(v)))
+        value[sq_pos[t, 0]] = -(2.0 * v)
+        value[sq_pos[t, 1]] = -(2.0 * u)
+        value[sq_pos[t, 2]] = -slope
+        row_lo[r], row_hi[r] = -succ(v * v), np.inf
+        row_lo[r + 1], row_hi[r + 1] = -succ(u * u), np.inf
+        row_lo[r + 2], row_hi[r + 2] = -np.inf, succ(succ(-(u * v)) + slope_error)
+        r += 3
+    for t in range(len(products)):
+        i, j = products[t, 1], products[t, 2]
+        a, b, c, d = lo[i], hi[i], lo[j], hi[j]
+        # x_k >= c x_i + a x_j - a c ; x_k >= d x_i + b x_j - b d
+        # x_k <= d x_i + a x_j - a d ; x_k <= c x_i + b x_j - b c
+        value[pr_pos[t, 0] + 1], value[pr_pos[t, 0] + 2] = -c, -a
+        value[pr_pos[t, 1] + 1], value[pr_pos[t, 1] + 2] = -d, -b
+        value[pr_pos[t, 2] + 1], value[pr_pos[t, 2] + 2] = -d, -a
+        value[pr_pos[t, 3] + 1], value[pr_pos[t, 3] + 2] = -c, -b
+        row_lo[r], row_hi[r] = pred(-(a * c)), np.inf
+        row_lo[r + 1], row_hi[r + 1] = pred(-(b * d)), np.inf
+        row_lo[r + 2], row_hi[r + 2] = -np.inf, succ(-(a * d))
+        row_lo[r + 3], row_hi[r + 3] = -np.inf, succ(-(b * c))
+        r += 4
+
+
+@numba.njit(cache=True)
+def _shrink_box(order, first, lo, hi, done_lo, done_hi, start, end, index, value, row_lo, row_hi,
+                norms, hint, start_basis, state, x, y, max_iterations, d_gamma, d_tiny):
+    """The LPs of :meth:`LPShrink.shrink` from the ``first``-th on (``2 k`` minimises variable
+    ``order[k]``, ``2 k + 1`` maximises it), bounds shrunk in place; ``(outcome, t, lps)``:
+    ``EMPTY`` (proven), ``DONE``, or ``FALLBACK`` at LP ``t`` where the simplex failed or
+    gave a ray that proves nothing."""
+    lps = 0
+    for t in range(first, 2 * len(order)):
+        j = order[t // 2]
+        sense = 1.0 - 2.0 * (t % 2)
+        if done_lo[j] if sense > 0.0 else done_hi[j]:
+            continue
+        status, _ = simplex.dual_simplex(start, end, index, value, norms, row_lo, row_hi, lo, hi,
+                                         j, sense, hint, start_basis, state, x, y,
+                                         max_iterations)
+        lps += 1
+        if status == simplex.OPTIMAL:
+            hint[:] = x
+            if not _use_optimum(j, sense, x, y, lo, hi, done_lo, done_hi, start, end, index,
+                                value, row_lo, row_hi, d_gamma, d_tiny):
+                return EMPTY, t, lps
+        elif status == simplex.INFEASIBLE and _ray_proves_empty(start, end, index, value, row_lo,
+                                                                row_hi, y, lo, hi, d_gamma,
+                                                                d_tiny):
+            return EMPTY, t, lps
+        else:
+            return FALLBACK, t, lps
+    return DONE, 2 * len(order), lps
+
+
+@numba.njit(cache=True)
+def _use_optimum(j, sense, x, y, lo, hi, done_lo, done_hi, start, end, index, value, row_lo,
+                 row_hi, d_gamma, d_tiny) -> bool:
+    """Mark the bounds the optimal point ``x`` of ``min sense * x_j`` attains as done, and move
+    ``x_j``'s bound to the proven bound from ``y`` (rounded outward onto ``GRID``, so a box's
+    bounds do not depend on the last bits of the multipliers) when that gains at least
+    ``MIN_GAIN`` of its width; False if the bound proves the box empty."""
+    for v in range(len(done_lo)):
+        done_lo[v] |= x[v] <= lo[v] + ATTAINED_TOL
+        done_hi[v] |= x[v] >= hi[v] - ATTAINED_TOL
+    if sense > 0.0:
+        done_lo[j] = True
+    else:
+        done_hi[j] = True
+    gain = sense * (x[j] - (lo[j] if sense > 0.0 else hi[j]))
+    if gain <= MIN_GAIN * (hi[j] - lo[j]):
+        return True  # not worth a proof: the bound is left as it was
+    c = np.zeros(len(lo))
+    c[j] = sense
+    bound = _safe_bound(start, end, index, value, row_lo, row_hi, c, y, lo, hi, d_gamma, d_tiny)
+    if sense > 0.0:
+        new = np.floor(bound / GRID) * GRID
+        if new > hi[j]:
+            return False
+        if new > lo[j]:
+            lo[j] = new
+    else:
+        new = np.ceil(-bound / GRID) * GRID
+        if new < lo[j]:
+            return False
+        if new < hi[j]:
+            hi[j] = new
+    return True
+
+
+@numba.njit(cache=True)
+def _ray_proves_empty(start, end, index, value, row_lo, row_hi, ray, lo, hi, d_gamma,
+                      d_tiny) -> bool:
+    """Whether the row multipliers ``ray`` (either sign) prove the LP infeasible: the proven
+    lower bound of ``min 0`` over the relaxation is above zero."""
+    zero = np.zeros(len(lo))
+    for sign in (1.0, -1.0):
+        if _safe_bound(start, end, index, value, row_lo, row_hi, zero, sign * ray, lo, hi,
+                       d_gamma, d_tiny) > 0.0:
+            return True
+    return False
 
 
 @numba.njit(cache=True)

@@ -51,10 +51,10 @@ def row_norms(row_start: np.ndarray, row_end: np.ndarray, value: np.ndarray) -> 
 def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
                  value: np.ndarray, norms: np.ndarray, row_lo: np.ndarray, row_hi: np.ndarray,
                  lo: np.ndarray, hi: np.ndarray, j: int, sense: float, hint: np.ndarray,
-                 start: tuple, state: tuple, x: np.ndarray,
-                 y: np.ndarray) -> tuple[int, int]:
-    """Minimise ``sense * x_j`` from the ``start`` basis (see :func:`equation_basis`); return
-    ``(status, iterations)``.
+                 start: tuple, state: tuple, x: np.ndarray, y: np.ndarray,
+                 max_iterations: int = MAX_ITERATIONS) -> tuple[int, int]:
+    """Minimise ``sense * x_j`` from the ``start`` basis (see :func:`equation_basis`) in at
+    most ``max_iterations`` iterations (``FAILED`` past them); return ``(status, iterations)``.
 
     On ``OPTIMAL``, ``x`` holds the vertex, ``y`` the row multipliers (``y_i > 0``: row ``i``
     at its lower bound, ``< 0`` at its upper) and ``state`` (see :func:`new_state`) the optimal
@@ -90,7 +90,7 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
             x[c] += H[c, p] * b[p]
     alpha = np.empty(n)
     lam = np.empty(n)
-    for iteration in range(MAX_ITERATIONS):
+    for iteration in range(max_iterations):
         # The most violated constraint outside the basis enters.
         q, s, worst, target = -1, 0.0, PRIMAL_TOL, 0.0
         for c in range(n):
@@ -140,7 +140,7 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
         for c in range(n):
             x[c] += theta * H[c, r]
         _pivot(state, r, q, s, _fixed(lo, hi, row_lo, row_hi, q, n), alpha)
-    return FAILED, MAX_ITERATIONS
+    return FAILED, max_iterations
 
 
 def equation_basis(A: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
