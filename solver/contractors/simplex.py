@@ -102,10 +102,12 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
         for i in range(m):
             if where[n + i] < 0:
                 activity = _dot_row(row_start, row_end, index, value, i, x)
-                if (row_lo[i] - activity) / norms[i] > worst:
-                    q, s, worst, target = n + i, 1.0, (row_lo[i] - activity) / norms[i], row_lo[i]
-                elif (activity - row_hi[i]) / norms[i] > worst:
-                    q, s, worst, target = n + i, -1.0, (activity - row_hi[i]) / norms[i], row_hi[i]
+                below, above = row_lo[i] - activity, activity - row_hi[i]
+                # A violation over the row's norm; the division only for a new worst.
+                if below > worst * norms[i]:
+                    q, s, worst, target = n + i, 1.0, below / norms[i], row_lo[i]
+                elif above > worst * norms[i]:
+                    q, s, worst, target = n + i, -1.0, above / norms[i], row_hi[i]
         for p in range(n):
             lam[p] = sense * H[j, p]
         if q < 0:
