@@ -2,8 +2,8 @@
 
 The first use of a compiled function in a fresh checkout compiles it (30–80 CPU seconds for
 all of them, by the host's load) and stores the machine code in numba's on-disk cache
-(``__pycache__`` beside the source, or ``NUMBA_CACHE_DIR``); later processes load it in well
-under a second.  ``warm`` pays that once, up front: the test session and the container build
+(``solver/__pycache__/numba-<digest>``, or ``NUMBA_CACHE_DIR/numba-<digest>``, the digest of
+the solver's sources: ``solver.cachedir``); later processes load it in well under a second.  ``warm`` pays that once, up front: the test session and the container build
 call it.
 """
 
@@ -31,7 +31,8 @@ def warm() -> int:
     """Pave ``x^2 + y^2 = 1, x y = 0.3`` (four points) with every contractor, run Newton and
     ``holds_solution`` on it once, then solve a four-bar's forward system (the kernel
     contractor, the enclosures of L) and classify a small box of its coordinates (the Weyl
-    margins); the first paver's box count."""
+    margins) and the whole of them (Newton's kernel-vector starts, the projection onto the
+    configuration space); the first paver's box count."""
     system = ExpandedSystem(
         names=("x", "y", "x^2", "y^2", "xy"), n_y=2,
         lo=np.array([-1.5, -1.5, 0.0, 0.0, -2.25]), hi=np.array([1.5, 1.5, 2.25, 2.25, 2.25]),
@@ -45,5 +46,7 @@ def warm() -> int:
     model = compile_mechanism(load_mechanism(FOURBAR))
     solve_paver(build_system(model, FORWARD), model).run(0.5)
     middle = 0.5 * (model.q_lo + model.q_hi)
-    Classifier(model, 0.5).classify(middle - 0.01, middle + 0.01)
+    classifier = Classifier(model, 0.5)
+    classifier.classify(middle - 0.01, middle + 0.01)
+    classifier.classify(model.q_lo, model.q_hi)
     return count

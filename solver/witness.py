@@ -146,7 +146,7 @@ def smallest_direction(K: np.ndarray, C: np.ndarray) -> np.ndarray:
         return np.zeros(k)
     if K.shape[0] == 0:
         return Q[:, -1].copy()
-    v = np.linalg.svd(K @ Q, True)[2][-1]
+    v = np.ascontiguousarray(np.linalg.svd(K @ Q, True)[2][-1])
     return Q @ v
 
 
