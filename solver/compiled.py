@@ -3,8 +3,8 @@
 The first use of a compiled function in a fresh checkout compiles it (30–80 CPU seconds for
 all of them, by the host's load) and stores the machine code in numba's on-disk cache
 (``solver/__pycache__/numba-<digest>``, or ``NUMBA_CACHE_DIR/numba-<digest>``, the digest of
-the solver's sources: ``solver.cachedir``); later processes load it in well under a second.  ``warm`` pays that once, up front: the test session and the container build
-call it.
+the solver's sources: ``solver.cachedir``); later processes load it in well under a second.
+``warm`` pays that once, up front: the test session and the container build call it.
 """
 
 from __future__ import annotations

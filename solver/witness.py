@@ -26,6 +26,8 @@ SEPARATION = 1e3
 ITERATIONS = 30
 STALL_ITERATIONS = 12
 STALL_RESIDUAL = 1e-5
+ESCAPE_RATE = 0.5
+ESCAPE_RESIDUAL = 1e-2
 
 
 @numba.njit(cache=True)
@@ -46,10 +48,25 @@ def _metric(T, order):
 
 
 @numba.njit(cache=True)
-def _gauss_newton(A, b, order, free, x, iterations):
+def _escaped(x, q_lo, q_hi, residual, size, previous) -> bool:
+    """Whether a run that is converging (residual under ``ESCAPE_RESIDUAL`` before its last
+    step, steps shrinking by ``ESCAPE_RATE`` or more, so that all the steps still to come add
+    up to at most the last one, ``size``) lies more than twice that outside ``[q_lo, q_hi]``
+    in its first coordinates: its limit lies outside too.  Far from convergence steps can
+    shrink by chance and the run still come back, hence the residual."""
+    if residual >= ESCAPE_RESIDUAL or size > ESCAPE_RATE * previous:
+        return False
+    for i in range(len(q_lo)):
+        if x[i] < q_lo[i] - 2.0 * size - BOX_TOL or x[i] > q_hi[i] + 2.0 * size + BOX_TOL:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _gauss_newton(A, b, order, free, x, iterations, q_lo, q_hi):
     """The iterations of :func:`gauss_newton`, compiled: steps in the free variables in the
     metric of the start (:func:`_metric`), every defined variable re-evaluated from its
-    definition after each step."""
+    definition after each step; stops once :func:`_escaped` from ``[q_lo, q_hi]``."""
     m, n, nf = A.shape[0], A.shape[1], len(free)
     T = np.zeros((n, nf))
     for f in range(nf):
@@ -57,6 +74,7 @@ def _gauss_newton(A, b, order, free, x, iterations):
     lift_definitions(x, order)
     tangent(x, order, T)
     R_inv = _metric(T, order)
+    previous = 0.0  # no rate before the second step
     for k in range(iterations):
         F = ordered_matvec(A, x) - b
         residual = np.max(np.abs(F)) if m else 0.0
@@ -69,22 +87,30 @@ def _gauss_newton(A, b, order, free, x, iterations):
         for f in range(nf):
             x[free[f]] += step[f]
         lift_definitions(x, order)
-        if not np.all(np.isfinite(x)) or np.max(np.abs(step)) < 1e-15:
+        size = np.max(np.abs(step))
+        if not np.all(np.isfinite(x)) or size < 1e-15:
             break
+        if _escaped(x, q_lo, q_hi, residual, size, previous):
+            break
+        previous = size
     return x
 
 
-def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS) -> np.ndarray:
+def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERATIONS,
+                 q_box: np.ndarray | None = None) -> np.ndarray:
     """Minimal-norm Gauss-Newton iterations on ``A x = b`` as a function of the free variables
     (y and slacks; squares and products evaluated from them), from the free part of ``x``
     (``solver.leastsq``: a complete orthogonal factorisation); gives up early on a run that is not
     converging.  The point returned satisfies every definition.  Where the linearized equations
     can be met, its first step is the one of Gauss-Newton on the whole expanded form, at a
     fraction of the cost (an ``m x n_F`` least-squares problem in place of an
-    ``(m + n_def) x n_x`` one)."""
-    free = system.free
+    ``(m + n_def) x n_x`` one).  With ``q_box`` (bounds of the first coordinates, shape
+    ``(2, k)``) a run that is converging to a point outside it stops early (its point is then
+    not a solution)."""
+    q_box = np.zeros((2, 0)) if q_box is None else np.asarray(q_box, dtype=float)
     return _gauss_newton(np.ascontiguousarray(system.A, float), np.asarray(system.b, float),
-                         system.definition_order, free, np.array(x, dtype=float), iterations)
+                         system.definition_order, system.free, np.array(x, dtype=float),
+                         iterations, q_box[0], q_box[1])
 
 
 def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
@@ -115,7 +141,7 @@ def orient(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray
 
 def polish(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray | None:
     """A solution in ``box`` reached by Newton from ``x`` (signs of the xi blocks oriented)."""
-    x = gauss_newton(system, lift(system, x[: system.n_y]))
+    x = gauss_newton(system, lift(system, x[: system.n_y]), q_box=box[:, : system.n_q])
     if np.max(np.abs(system.residual(x)), initial=0.0) >= RESIDUAL_TOL:
         return None
     x = orient(system, box, x)

@@ -13,6 +13,7 @@ from solver.model import FORWARD, build_system, compile_mechanism, lift, load_me
 from solver.paver import Paver
 from solver.tests_spec import class_test, removes, spec
 from solver.witness import (
+    BOX_TOL,
     box_starts,
     clear_ranks,
     find_point,
@@ -248,6 +249,37 @@ def test_first_newton_step_is_the_expanded_forms_minimal_norm_step(classifier, t
     q = project(classifier.config, random_q(np.random.default_rng(3)))
     x = gauss_newton(system, start_point(classifier.model, system, spec(test), q))
     assert np.max(np.abs(system.residual(x))) < 1e-9
+
+
+@pytest.mark.parametrize("test", ["T7", "T8"])
+def test_newton_stops_early_only_where_its_limit_lies_outside_the_box(classifier, test):
+    """With a box, Newton gives up on a run converging outside it, and on no other: from
+    random starts, every run that without the box lands on a solution inside the box lands on
+    the very same point with it, and some runs that land outside stop sooner (another point)."""
+    system = classifier.system(test)
+    rng = np.random.default_rng(11)
+    kept = cut = 0
+    for _ in range(80):
+        q = project(classifier.config, random_q(rng))
+        start = start_point(classifier.model, system, spec(test), q)
+        free_run = gauss_newton(system, start)
+        if np.max(np.abs(system.residual(free_run))) >= 1e-9:
+            continue
+        for half, out in [(h, o) for h in (1e-3, 0.05, 0.3) for o in (0.0, 1.0)]:
+            offset = rng.uniform(-0.9, 0.9, system.n_q)
+            offset[rng.integers(system.n_q)] += out * rng.choice([-1.0, 1.0]) * rng.uniform(
+                0.3, 3.0)
+            centre = free_run[: system.n_q] + offset * half
+            q_box = np.stack([centre - half, centre + half])
+            boxed = gauss_newton(system, start, q_box=q_box)
+            inside = np.all((free_run[: system.n_q] >= q_box[0] - BOX_TOL)
+                            & (free_run[: system.n_q] <= q_box[1] + BOX_TOL))
+            if inside:
+                np.testing.assert_array_equal(boxed, free_run)
+                kept += 1
+            elif not np.array_equal(boxed, free_run):
+                cut += 1
+    assert kept >= 10 and cut >= 10
 
 
 def test_box_starts_are_in_the_box_and_start_at_the_centre():
