@@ -108,7 +108,7 @@ class Paver:
     def sizes(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Width of the widest splittable variable of each box."""
         n = self.n_split
-        return np.max(hi[..., :n] - lo[..., :n], axis=-1)
+        return (hi[..., :n] - lo[..., :n]).max(axis=-1)
 
     def _cheap(self, lo: np.ndarray, hi: np.ndarray, sigma: float):
         """Propagation, the kernel contractor and linearization on a batch, the first and last
