@@ -33,13 +33,27 @@ def random_lp(seed: int, n: int = 12, m: int = 30, feasible: bool = True):
     return dense, (start, end, index, value), row_lo, row_hi, lo, hi
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_the_column_index_holds_every_entry_once(seed: int) -> None:
+    """The matrix rebuilt from its column index (row, position in ``value``) is the matrix."""
+    dense, csr, *_ = random_lp(seed, feasible=True)
+    col_start, col_row, col_pos = simplex.column_index(*csr[:3], dense.shape[1])
+    rebuilt = np.zeros_like(dense)
+    for c in range(dense.shape[1]):
+        for t in range(col_start[c], col_start[c + 1]):
+            rebuilt[col_row[t], c] += csr[3][col_pos[t]]
+    np.testing.assert_array_equal(rebuilt, dense)
+    assert len(col_row) == np.count_nonzero(dense)
+
+
 def solve(csr, row_lo, row_hi, lo, hi, j: int, sense: float, start):
     """Run the compiled simplex; its status, point and row multipliers."""
     n, m = len(lo), len(row_lo)
     x, y = np.zeros(n), np.zeros(m)
     norms = simplex.row_norms(csr[0], csr[1], csr[3])
-    status, _ = simplex.dual_simplex(*csr, norms, row_lo, row_hi, lo, hi, j, sense, lo.copy(),
-                                     start, simplex.new_state(n, m), x, y)
+    columns = simplex.column_index(*csr[:3], n)
+    status, _ = simplex.dual_simplex(*csr, columns, norms, row_lo, row_hi, lo, hi, j, sense,
+                                     lo.copy(), start, simplex.new_state(n, m), x, y)
     return status, x, y
 
 

@@ -115,6 +115,7 @@ class LPShrink:
         self.products = s.products.reshape(-1, 3).astype(np.int64)
         self.x = np.zeros(s.n_x)
         self.y = np.zeros(self.n_row)
+        self.columns = simplex.column_index(self.start, self.end, self.index, s.n_x)
         self.state = simplex.new_state(s.n_x, self.n_row)
         self.start_basis = simplex.equation_basis(s.A, np.arange(self.n_lin))
 
@@ -215,9 +216,9 @@ class LPShrink:
         while True:
             t0 = time.perf_counter()
             outcome, t, lps = _shrink_box(order, t, lo, hi, done_lo, done_hi, *self._rows(),
-                                          self.norms, self.hint, self.start_basis, self.state,
-                                          self.x, self.y, self.max_iterations, self.d_gamma,
-                                          self.d_tiny)
+                                          self.columns, self.norms, self.hint, self.start_basis,
+                                          self.state, self.x, self.y, self.max_iterations,
+                                          self.d_gamma, self.d_tiny)
             self.lps += lps
             self.seconds += time.perf_counter() - t0
             if outcome == EMPTY:
@@ -280,7 +281,7 @@ def _relaxation(lo, hi, squares, products, sq_pos, pr_pos, n_lin, value, row_lo,
 
 @numba.njit(cache=True)
 def _shrink_box(order, first, lo, hi, done_lo, done_hi, start, end, index, value, row_lo, row_hi,
-                norms, hint, start_basis, state, x, y, max_iterations, d_gamma, d_tiny):
+                columns, norms, hint, start_basis, state, x, y, max_iterations, d_gamma, d_tiny):
     """The LPs of :meth:`LPShrink.shrink` from the ``first``-th on (``2 k`` minimises variable
     ``order[k]``, ``2 k + 1`` maximises it), bounds shrunk in place; ``(outcome, t, lps)``:
     ``EMPTY`` (proven), ``DONE``, or ``FALLBACK`` at LP ``t`` where the simplex failed or
@@ -291,9 +292,9 @@ def _shrink_box(order, first, lo, hi, done_lo, done_hi, start, end, index, value
         sense = 1.0 - 2.0 * (t % 2)
         if done_lo[j] if sense > 0.0 else done_hi[j]:
             continue
-        status, _ = simplex.dual_simplex(start, end, index, value, norms, row_lo, row_hi, lo, hi,
-                                         j, sense, hint, start_basis, state, x, y,
-                                         max_iterations)
+        status, _ = simplex.dual_simplex(start, end, index, value, columns, norms, row_lo,
+                                         row_hi, lo, hi, j, sense, hint, start_basis, state, x,
+                                         y, max_iterations)
         lps += 1
         if status == simplex.OPTIMAL:
             hint[:] = x

@@ -10,7 +10,8 @@ iteration lets the most violated constraint (its violation over its gradient's n
 and the one whose multiplier first reaches zero leave (Harris' two-pass ratio test), until no
 constraint is violated.  The
 basis is at most ``n`` wide whatever the row count, which on the shrink's LPs (tens of columns,
-about three times as many rows) makes an iteration a few microseconds.
+about three times as many rows) makes an iteration a few microseconds; the rows' activities
+follow the vertex through the matrix's columns (only the columns that move are touched).
 
 Nothing here is trusted for soundness: the caller turns the returned multipliers into a proven
 bound (Neumaier–Shcherbina), and an "infeasible" into a Farkas ray it checks the same way.  A
@@ -49,12 +50,15 @@ def row_norms(row_start: np.ndarray, row_end: np.ndarray, value: np.ndarray) -> 
 
 @numba.njit(cache=True)
 def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
-                 value: np.ndarray, norms: np.ndarray, row_lo: np.ndarray, row_hi: np.ndarray,
+                 value: np.ndarray, columns: tuple, norms: np.ndarray, row_lo: np.ndarray,
+                 row_hi: np.ndarray,
                  lo: np.ndarray, hi: np.ndarray, j: int, sense: float, hint: np.ndarray,
                  start: tuple, state: tuple, x: np.ndarray, y: np.ndarray,
                  max_iterations: int = MAX_ITERATIONS) -> tuple[int, int]:
     """Minimise ``sense * x_j`` from the ``start`` basis (see :func:`equation_basis`) in at
     most ``max_iterations`` iterations (``FAILED`` past them); return ``(status, iterations)``.
+    ``columns`` is the matrix by column (:func:`column_index`): the rows' activities are
+    updated through it as the vertex moves, instead of recomputed every iteration.
 
     On ``OPTIMAL``, ``x`` holds the vertex, ``y`` the row multipliers (``y_i > 0``: row ``i``
     at its lower bound, ``< 0`` at its upper) and ``state`` (see :func:`new_state`) the optimal
@@ -88,6 +92,10 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
         x[c] = 0.0
         for p in range(n):
             x[c] += H[c, p] * b[p]
+    col_start, col_row, col_pos = columns
+    activity = np.empty(m)
+    for i in range(m):
+        activity[i] = _dot_row(row_start, row_end, index, value, i, x)
     alpha = np.empty(n)
     lam = np.empty(n)
     for iteration in range(max_iterations):
@@ -101,8 +109,7 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
                     q, s, worst, target = c, -1.0, x[c] - hi[c], hi[c]
         for i in range(m):
             if where[n + i] < 0:
-                activity = _dot_row(row_start, row_end, index, value, i, x)
-                below, above = row_lo[i] - activity, activity - row_hi[i]
+                below, above = row_lo[i] - activity[i], activity[i] - row_hi[i]
                 # A violation over the row's norm; the division only for a new worst.
                 if below > worst * norms[i]:
                     q, s, worst, target = n + i, 1.0, below / norms[i], row_lo[i]
@@ -138,11 +145,29 @@ def dual_simplex(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
         if q < n:
             theta = (target - x[q]) / alpha[r]
         else:
-            theta = (target - _dot_row(row_start, row_end, index, value, q - n, x)) / alpha[r]
+            theta = (target - activity[q - n]) / alpha[r]
         for c in range(n):
-            x[c] += theta * H[c, r]
+            step = theta * H[c, r]
+            if step != 0.0:
+                x[c] += step
+                for t in range(col_start[c], col_start[c + 1]):
+                    activity[col_row[t]] += value[col_pos[t]] * step
         _pivot(state, r, q, s, _fixed(lo, hi, row_lo, row_hi, q, n), alpha)
     return FAILED, max_iterations
+
+
+def column_index(row_start: np.ndarray, row_end: np.ndarray, index: np.ndarray,
+                 n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A CSR matrix's entries by column, ``(col_start, col_row, col_pos)``: column ``c``'s
+    entries are ``col_start[c]:col_start[c + 1]``, each with its row and its position in the
+    CSR ``value`` (so it follows the values as they change box by box)."""
+    rows = np.repeat(np.arange(len(row_start)), row_end - row_start)
+    pos = np.concatenate([np.arange(a, b) for a, b in zip(row_start, row_end, strict=True)]
+                         + [np.zeros(0, np.int64)])
+    cols = index[pos]
+    order = np.argsort(cols, kind="stable")
+    col_start = np.r_[0, np.cumsum(np.bincount(cols, minlength=n))]
+    return col_start.astype(np.int64), rows[order].astype(np.int64), pos[order].astype(np.int64)
 
 
 def equation_basis(A: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
