@@ -10,7 +10,8 @@ from solver.model import build_system
 from solver.paver import solve_paver
 from solver.run import SPECS, checked_model
 
-SLOW = {"prepave_boxes": 5000, "prepave_seconds": 60.0}  # the pre-pave is the whole paving
+SLOW = {"prepave_boxes": 100_000, "prepave_seconds": 60.0}  # the pre-pave is the whole paving
+SIGMA = 0.005  # 17,439 boxes processed: about a second (at 0.1 a fast host took 0.3 s)
 
 
 def prepave_seconds(name: str, sigma: float, settings) -> float:
@@ -29,12 +30,12 @@ def test_a_slow_pre_pave_still_posts_fast_and_the_job_equals_the_cli(
     from service.app import create_app
 
     settings = service_settings.model_copy(update=SLOW)
-    slow = prepave_seconds("arm2r", 0.1, settings)
+    slow = prepave_seconds("arm2r", SIGMA, settings)
     assert slow > 0.4  # what the POST took when the API pre-paved
     with TestClient(create_app(settings)) as client:
         started = time.perf_counter()
         response = client.post("/v1/jobs", json={"mechanism": mechanism("arm2r"),
-                                                 "options": {"sigma": 0.1, "classify": False}})
+                                                 "options": {"sigma": SIGMA, "classify": False}})
         posted = time.perf_counter() - started
         assert response.status_code == 202 and response.json()["status"] == "queued"
         assert posted < min(0.5, slow / 4)
@@ -43,4 +44,4 @@ def test_a_slow_pre_pave_still_posts_fast_and_the_job_equals_the_cli(
         info = wait_until(client, job_id, timeout=300)
         assert info["status"] == "done"
         assert box_set(all_boxes(client, job_id, limit=500)) == box_set(
-            solved_records("arm2r", 0.1))
+            solved_records("arm2r", SIGMA))
