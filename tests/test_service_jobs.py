@@ -107,14 +107,16 @@ def test_max_boxes_truncates(client, fleet):
 
 def test_max_seconds_truncates(client, fleet):
     fleet.start(1)
-    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False, max_seconds=1.0)
+    # sigma 0.005: several seconds of paving, so the 1 s limit, not the work, ends the job
+    job_id = submit(client, mechanism("arm2r"), sigma=0.005, classify=False, max_seconds=1.0)
     info = wait_until(client, job_id, timeout=30)
     assert info["status"] == "truncated", info
     assert info["progress"]["elapsed_seconds"] < 10
 
 
 def test_cancel_stops_the_job(client, fleet):
-    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    # sigma 0.005: the job is still running when the cancel comes (at 0.5 it may be done)
+    job_id = submit(client, mechanism("arm2r"), sigma=0.005, classify=False)
     fleet.start(1)
     wait_until(client, job_id, until=lambda info: info["progress"]["tasks_done"] >= 1)
     response = client.delete(f"/v1/jobs/{job_id}")

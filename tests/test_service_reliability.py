@@ -20,7 +20,9 @@ from worker.lease import Reaper
 
 
 def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
-    job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+    # at sigma 0.02 (about 2,000 boxes) tasks run for their time budget, so a kill lands in
+    # one; at 0.5 a fast host finished each task in milliseconds and five kills fell between
+    job_id = submit(client, mechanism("arm2r"), sigma=0.02, classify=False)
     store = client.app.state.store
     for attempt in range(1, 6):  # a kill between two tasks abandons nothing: kill again
         (victim,) = fleet.start(1)
@@ -37,7 +39,7 @@ def test_sigkill_mid_task_loses_and_duplicates_nothing(client, fleet):
     assert info["status"] == "done", info
     assert info["progress"]["tasks_requeued"] >= 1
     boxes = all_boxes(client, job_id, limit=100)
-    assert box_set(boxes) == box_set(solved_records("arm2r", 0.5))
+    assert box_set(boxes) == box_set(solved_records("arm2r", 0.02))
     # RQ's own abandoned-job handling (normally a minute or more later) retries the dead RQ
     # job too: the re-run finds its task done and changes nothing
     rq_redis = Redis.from_url(store.settings.redis_url)
