@@ -52,16 +52,17 @@ def test_refined_job_equals_pipeline(client, fleet):
 
 
 def test_many_tasks_over_two_workers_equal_pipeline(service_settings, fleet_factory):
-    # slices far shorter than the tasks' work (about 0.3 s each), so the frontier is always
-    # re-queued: with slices near it the number of tasks depends on the host's load
+    # slices far shorter than the tasks' work, so the frontier is always re-queued: with
+    # slices near it the number of tasks depends on the host's speed (at sigma 0.5 a fast host
+    # ran whole tasks inside one 0.05 s slice; at 0.01 the job is about 4,000 boxes)
     settings = service_settings.model_copy(update={"task_seconds": 0.05})
     fleet_factory(settings).start(2)
     with TestClient(create_app(settings)) as client:
-        job_id = submit(client, mechanism("arm2r"), sigma=0.5, classify=False)
+        job_id = submit(client, mechanism("arm2r"), sigma=0.01, classify=False)
         info = wait_until(client, job_id)
         assert info["status"] == "done", info
         assert info["progress"]["tasks_done"] > 10  # 2 pre-paves, 4 first tasks, re-queued
-        records, _ = pipeline.solve(model_of("arm2r"), "singular", sigma=0.5, processes=1)
+        records, _ = pipeline.solve(model_of("arm2r"), "singular", sigma=0.01, processes=1)
         assert box_set(all_boxes(client, job_id, limit=37)) == box_set(records)
         assert info["progress"]["boxes_found"] == len(records)
 
