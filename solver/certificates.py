@@ -43,13 +43,6 @@ def _side_margin(shape: tuple[int, int], sv: np.ndarray, perturbation: float,
     return sv[d - 1] - perturbation - RELATIVE_MARGIN * max(1.0, sv[0])
 
 
-@numba.njit(cache=True)
-def _margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, right: bool) -> float:
-    """:func:`weyl_margin`, compiled."""
-    sv, perturbation = _spectra(M0, lo, hi)
-    return _side_margin(M0.shape, sv, perturbation, right)
-
-
 def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> float:
     """A lower bound, over the box, of the singular value whose vanishing opens the kernel.
 
@@ -57,8 +50,9 @@ def weyl_margin(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray, side: str) -> fl
     is lowered by ``RELATIVE_MARGIN * ||M0||`` (and ``||D||_2`` raised by that fraction) to cover
     the rounding of the SVDs.
     """
-    arrays = (np.asarray(a, dtype=float) for a in (M0, lo, hi))
-    return float(_margin(*arrays, side == "right"))
+    M0, lo, hi = (np.asarray(a, dtype=float) for a in (M0, lo, hi))
+    sv, perturbation = _spectra(M0, lo, hi)
+    return float(_side_margin(M0.shape, sv, perturbation, side == "right"))
 
 
 @numba.njit(cache=True)
