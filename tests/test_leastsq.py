@@ -10,12 +10,18 @@ from solver.leastsq import RCOND, min_norm_solve
 @pytest.mark.parametrize("m, n, rank", [(20, 21, 20), (20, 26, 20), (26, 20, 20), (12, 12, 7),
                                         (30, 40, 25), (3, 5, 2), (1, 1, 1)])
 def test_it_is_dgelsys_minimal_norm_solution(m, n, rank):
-    """Full rank, more rows, more columns, rank deficient: scipy's gelsy solution to rounding."""
+    """Full rank, more rows, more columns, rank deficient: scipy's gelsy solution to rounding.
+
+    Two backward-stable solvers differ by up to about ``cond(J) * eps * |x|`` (the (26, 20) case
+    has a condition number of 5,219); the tolerance is that with a factor of 64.
+    """
     rng = np.random.default_rng(m * n + rank)
     J = rng.standard_normal((m, rank)) @ rng.standard_normal((rank, n))
     rhs = rng.standard_normal(m)
     expected = scipy.linalg.lstsq(J, rhs, cond=RCOND, lapack_driver="gelsy")[0]
-    np.testing.assert_allclose(min_norm_solve(J, rhs), expected, rtol=0, atol=1e-12)
+    s = np.linalg.svd(J, compute_uv=False)
+    tolerance = 64 * np.finfo(float).eps * s[0] / s[rank - 1] * np.linalg.norm(expected)
+    np.testing.assert_allclose(min_norm_solve(J, rhs), expected, rtol=0, atol=tolerance)
 
 
 def test_a_rank_deficient_solution_is_orthogonal_to_the_kernel():
