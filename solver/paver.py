@@ -21,8 +21,9 @@ RHO = 0.9
 BATCH = 32
 MAX_CHEAP_ROUNDS = 8
 LP_FACTOR = 8.0
-KERNEL_LP_FACTOR = 2.0
+KERNEL_LP_FACTOR = 1.0
 KERNEL_LP_FLOOR = 0.2
+NARROW_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -150,15 +151,19 @@ class Paver:
 
         Below ``lp_factor * sigma`` a box gets one LP pair, on its widest variable: that is the
         LP's feasibility test (most small boxes it empties, it empties there) at a fraction of a
-        full shrink's cost.
+        full shrink's cost.  A full shrink of a box under ``NARROW_FACTOR * sigma`` is one
+        round over the variables still wider than sigma: it is there to bring the box under
+        sigma or prove it empty, and its other variables need not shrink for that.
         """
         while True:
             size = float(self.sizes(lo, hi))
             if size < sigma:
                 return lo, hi
             small = size < self.full_lp_width(sigma)
+            narrow = not small and size < NARROW_FACTOR * sigma
             lps, lp_seconds, uncertified = self.lp.lps, self.lp.seconds, self.lp.uncertified
-            shrunk = self.lp.shrink(lo, hi, min_width=0.5 * sigma, max_vars=1 if small else None)
+            shrunk = self.lp.shrink(lo, hi, min_width=sigma if narrow else 0.5 * sigma,
+                                    max_vars=1 if small else None)
             stats.lps += self.lp.lps - lps
             stats.lp_seconds += self.lp.seconds - lp_seconds
             stats.lp_uncertified += self.lp.uncertified - uncertified
@@ -170,7 +175,7 @@ class Paver:
                 stats.empty_by_propagation += 1
                 return None
             lo, hi = lo2[0], hi2[0]
-            if small or float(self.sizes(lo, hi)) > RHO * size:
+            if small or narrow or float(self.sizes(lo, hi)) > RHO * size:
                 return lo, hi
 
     def run(self, sigma: float, boxes: np.ndarray | None = None,
@@ -240,7 +245,9 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     relaxed bilinear kernel equations make them pay (forward system at 0.1: 23 % fewer boxes
     than with ``LP_FACTOR``, against 1 % on the configuration space for 2.6x the time; without
     the floor, the inverse system at 0.05 gave every box of its fold surface a full shrink and
-    did not finish in 46 minutes)."""
+    did not finish in 46 minutes).  Above the floor they go down to sigma itself: at coarse
+    sigma a box that is only propagated under sigma is mostly empty (the 3-RPR at 0.3: 26,643
+    boxes, 47 % with no singularity, against 8,429 and 20 % with these shrinks)."""
     if not system.kernels:
         return Paver(system, measure="q")
     return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,

@@ -9,6 +9,7 @@ has no solution at all.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.optimize import brentq
 from test_model_compile import example
 
@@ -73,19 +74,21 @@ def test_closed_form_singular_poses_are_singular_by_ranks() -> None:
         assert np.linalg.svd(L_I, compute_uv=False)[-1] < 1e-9
 
 
-def test_forward_system_covers_every_closed_form_singularity() -> None:
+@pytest.mark.parametrize("sigma", [SIGMA, 0.3])
+def test_forward_system_covers_every_closed_form_singularity(sigma: float) -> None:
     """The solve's paver (with the Weyl contractor) keeps every closed-form singular pose in a
-    solution box, from an off-centre box around it."""
+    solution box, from an off-centre box around it; at sigma 0.3 through full LP shrinks down
+    to sigma, single rounds under twice sigma."""
     model = example("3rpr")
     system = build_system(model, FORWARD)
     paver = solve_paver(system, model)
     rng = np.random.default_rng(11)
     for u in forward_singular_poses(3):
         q = model.q_of(u)
-        shift = rng.uniform(-0.5, 0.5, system.n_q) * 2 * SIGMA
-        box = system.box_from_q(np.minimum(q - 2 * SIGMA + shift, q),
-                                np.maximum(q + 2 * SIGMA + shift, q))
-        result = paver.run(SIGMA, boxes=box[None])
+        shift = rng.uniform(-0.5, 0.5, system.n_q) * 2 * sigma
+        box = system.box_from_q(np.minimum(q - 2 * sigma + shift, q),
+                                np.maximum(q + 2 * sigma + shift, q))
+        result = paver.run(sigma, boxes=box[None])
         assert result.complete
         sols = result.solutions[:, :, : system.n_q]
         assert np.any(np.all((sols[:, 0] <= q) & (q <= sols[:, 1]), axis=1)), u

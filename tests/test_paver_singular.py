@@ -37,23 +37,25 @@ PAVERS = {
 }
 
 
+@pytest.mark.parametrize("sigma", [SIGMA, 0.3])
 @pytest.mark.parametrize("paver_of", PAVERS.values(), ids=PAVERS.keys())
 @pytest.mark.parametrize("block", ["L_I", "L_O"])
-def test_known_singular_points_lie_in_solution_boxes(block: str, paver_of) -> None:
+def test_known_singular_points_lie_in_solution_boxes(block: str, paver_of, sigma: float) -> None:
     """With full LP shrinks on every box, with the default policy and with the solve's paver
-    (sigma on q only)."""
+    (sigma on q only); at sigma 0.3 the full shrinks of boxes under twice sigma are single
+    rounds over the variables still wider than sigma."""
     model = example("planar_2dof")
     system = build_system(model, FORWARD if block == "L_I" else INVERSE)
     paver = paver_of(system, model)
     rng = np.random.default_rng(3)
     for x in singular_points(model, block, 4):
         # A box of the q coordinates around the point (off-centre), xi free in [-1, 1].
-        shift = rng.uniform(-0.5, 0.5, system.n_q) * 4 * SIGMA
-        q_lo = x[: system.n_q] - 2 * SIGMA + shift
-        q_hi = x[: system.n_q] + 2 * SIGMA + shift
+        shift = rng.uniform(-0.5, 0.5, system.n_q) * 4 * sigma
+        q_lo = x[: system.n_q] - 2 * sigma + shift
+        q_hi = x[: system.n_q] + 2 * sigma + shift
         box = system.box_from_q(np.minimum(q_lo, x[: system.n_q]),
                                 np.maximum(q_hi, x[: system.n_q]))
-        result = paver.run(SIGMA, boxes=box[None])
+        result = paver.run(sigma, boxes=box[None])
         assert result.complete
         sols = result.solutions[:, :, : system.n_y]
         # A component of xi that is structurally 0 is enclosed by [-TINY, TINY], the float
@@ -62,4 +64,4 @@ def test_known_singular_points_lie_in_solution_boxes(block: str, paver_of) -> No
         inside = np.all((sols[:, 0] - TOL <= y) & (y <= sols[:, 1] + TOL), axis=1)
         assert inside.any(), "a singular configuration was lost"
         widths = sols[:, 1, : paver.n_split] - sols[:, 0, : paver.n_split]
-        assert widths.max() < SIGMA
+        assert widths.max() < sigma
