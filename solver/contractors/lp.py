@@ -202,9 +202,10 @@ class LPShrink:
         """Return the shrunk ``(lo, hi)`` of a box, or ``None`` if the relaxation is proven empty.
 
         The widest ``max_vars`` y variables (all by default) are optimised, none narrower than
-        ``min_width``.  A bound already attained by an earlier LP's optimal point needs no LP,
-        and an LP whose optimum would move its bound by less than ``MIN_GAIN`` of the width gets
-        no proof (skipping never loses a solution: the bound is only left as it was).
+        ``min_width``.  A bound that an earlier LP's optimal point attains, or comes within
+        ``MIN_GAIN`` of the width of, needs no LP, and an LP whose optimum would move its bound
+        by less than ``MIN_GAIN`` of the width gets no proof (skipping never loses a solution:
+        the bound is only left as it was).
         """
         lo, hi = lo.copy(), hi.copy()
         self._pass_box(lo, hi)
@@ -313,13 +314,16 @@ def _shrink_box(order, first, lo, hi, done_lo, done_hi, start, end, index, value
 @numba.njit(cache=True)
 def _use_optimum(j, sense, x, y, lo, hi, done_lo, done_hi, start, end, index, value, row_lo,
                  row_hi, d_gamma, d_tiny) -> bool:
-    """Mark the bounds the optimal point ``x`` of ``min sense * x_j`` attains as done, and move
+    """Mark the bounds the optimal point ``x`` of ``min sense * x_j`` attains, or comes within
+    ``MIN_GAIN`` of the width of, as done (the LP of such a bound could move it by about that
+    much at most, which this function would not spend a proof on), and move
     ``x_j``'s bound to the proven bound from ``y`` (rounded outward onto ``GRID``, so a box's
     bounds do not depend on the last bits of the multipliers) when that gains at least
     ``MIN_GAIN`` of its width; False if the bound proves the box empty."""
     for v in range(len(done_lo)):
-        done_lo[v] |= x[v] <= lo[v] + ATTAINED_TOL
-        done_hi[v] |= x[v] >= hi[v] - ATTAINED_TOL
+        near = max(ATTAINED_TOL, MIN_GAIN * (hi[v] - lo[v]))
+        done_lo[v] |= x[v] <= lo[v] + near
+        done_hi[v] |= x[v] >= hi[v] - near
     if sense > 0.0:
         done_lo[j] = True
     else:
