@@ -24,6 +24,7 @@ LP_FACTOR = 8.0
 KERNEL_LP_FACTOR = 1.0
 KERNEL_LP_FLOOR = 0.2
 NARROW_FACTOR = 2.0
+SPLIT_WIDTH = 0.4
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,11 @@ class Paver:
         self.lp = LPShrink(system)
         self.lp_factor = lp_factor
         self.lp_floor = lp_floor
+        self.model_lp = None
+        if kernel is not None:
+            part, self.model_columns = system.model_part
+            self.model_lp = LPShrink(part)
+            self.xi = np.arange(system.n_q, system.n_y)
 
     def full_lp_width(self, sigma: float) -> float:
         """Boxes at least this wide get full LP shrinks, narrower ones one LP pair."""
@@ -153,20 +159,27 @@ class Paver:
         LP's feasibility test (most small boxes it empties, it empties there) at a fraction of a
         full shrink's cost.  A full shrink of a box under ``NARROW_FACTOR * sigma`` is one
         round over the variables still wider than sigma: it is there to bring the box under
-        sigma or prove it empty, and its other variables need not shrink for that.
+        sigma or prove it empty, and its other variables need not shrink for that.  On a
+        kernel system, a box at least ``SPLIT_WIDTH`` wide gets split shrinks instead
+        (:meth:`_split_shrink`), repeated like full ones.
         """
         while True:
             size = float(self.sizes(lo, hi))
             if size < sigma:
                 return lo, hi
-            small = size < self.full_lp_width(sigma)
-            narrow = not small and size < NARROW_FACTOR * sigma
-            lps, lp_seconds, uncertified = self.lp.lps, self.lp.seconds, self.lp.uncertified
-            shrunk = self.lp.shrink(lo, hi, min_width=sigma if narrow else 0.5 * sigma,
-                                    max_vars=1 if small else None)
-            stats.lps += self.lp.lps - lps
-            stats.lp_seconds += self.lp.seconds - lp_seconds
-            stats.lp_uncertified += self.lp.uncertified - uncertified
+            split = self.model_lp is not None and size >= SPLIT_WIDTH
+            small = not split and size < self.full_lp_width(sigma)
+            narrow = not split and not small and size < NARROW_FACTOR * sigma
+            before = self._lp_counts()
+            if split:
+                shrunk = self._split_shrink(lo, hi, 0.5 * sigma)
+            else:
+                shrunk = self.lp.shrink(lo, hi, min_width=sigma if narrow else 0.5 * sigma,
+                                        max_vars=1 if small else None)
+            after = self._lp_counts()
+            stats.lps += after[0] - before[0]
+            stats.lp_seconds += after[1] - before[1]
+            stats.lp_uncertified += after[2] - before[2]
             if shrunk is None:
                 stats.empty_by_lp += 1
                 return None
@@ -177,6 +190,26 @@ class Paver:
             lo, hi = lo2[0], hi2[0]
             if small or narrow or float(self.sizes(lo, hi)) > RHO * size:
                 return lo, hi
+
+    def _lp_counts(self) -> tuple[int, float, int]:
+        """LPs solved, their seconds and the uncertified ones so far, over both LP shrinks."""
+        shrinks = [self.lp] if self.model_lp is None else [self.lp, self.model_lp]
+        return (sum(s.lps for s in shrinks), sum(s.seconds for s in shrinks),
+                sum(s.uncertified for s in shrinks))
+
+    def _split_shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float):
+        """Shrink the model coordinates over the LP of the system's model part (a third of
+        the rows, half the columns) and then only the kernel vectors over the system's own LP;
+        ``None`` if either proves the box empty.  On wide boxes the kernel rows add little to
+        the bounds of q (they bound it only near the singular set), and the kernel vectors'
+        bounds, which they do give, are what the box's children build their relaxations on."""
+        cols = self.model_columns
+        part = self.model_lp.shrink(lo[cols], hi[cols], min_width=min_width)
+        if part is None:
+            return None
+        lo, hi = lo.copy(), hi.copy()
+        lo[cols], hi[cols] = part
+        return self.lp.shrink(lo, hi, min_width=min_width, variables=self.xi)
 
     def run(self, sigma: float, boxes: np.ndarray | None = None,
             limits: Limits = Limits()) -> PaveResult:

@@ -135,6 +135,55 @@ class ExpandedSystem:
             raise ValueError("a linear row fixes more than one slack")
         return cols, rows
 
+    @cached_property
+    def model_part(self) -> tuple[ExpandedSystem, np.ndarray]:
+        """The part of the system in the model coordinates alone, and its columns here.
+
+        Its rows are the linear rows over the model coordinates, the auxiliaries defined from
+        them (transitively) and the slacks whose row lies in those, with the definitions they
+        read; kernel vectors, everything built on them and rows without variables (the
+        infeasible row of an empty kernel) are left out.  For a kernel system
+        that is ``Phi = 0`` (the configuration system, up to the order of its columns).  Every
+        solution of this system, restricted to the columns, solves the part: it relaxes this one.
+        """
+        inside = self._model_variables()
+        keep = [r for r in range(len(self.A))
+                if np.any(self.A[r]) and np.all(inside[np.flatnonzero(self.A[r])])]
+        used = np.zeros(self.n_x, dtype=bool)
+        used[: self.n_q] = True
+        used[np.flatnonzero(np.any(self.A[keep] != 0.0, axis=0))] = True
+        for k, i, j in self.definition_order[::-1]:  # consumers before their factors
+            if used[k]:
+                used[i] = True
+                if j >= 0:
+                    used[j] = True
+        cols = np.flatnonzero(used)
+        position = np.full(self.n_x, -1)
+        position[cols] = np.arange(len(cols))
+        squares = position[self.squares[used[self.squares[:, 0]]]]
+        products = position[self.products[used[self.products[:, 0]]]]
+        part = ExpandedSystem(tuple(self.names[c] for c in cols), self.n_q, self.lo[cols],
+                              self.hi[cols], self.A[np.ix_(keep, cols)], self.b[keep],
+                              squares.reshape(-1, 2), products.reshape(-1, 3), self.n_q)
+        return part, cols
+
+    def _model_variables(self) -> np.ndarray:
+        """Which variables are the model coordinates or determined by them alone: defined from
+        such variables, or slacks whose row holds only such variables besides the slack."""
+        inside = np.zeros(self.n_x, dtype=bool)
+        inside[: self.n_q] = True
+        slacks, rows = self.slack_rows
+        grown = True
+        while grown:  # a definition may read a slack, a slack's row a defined variable
+            before = int(inside.sum())
+            for k, i, j in self.definition_order:
+                inside[k] = inside[i] and (j < 0 or inside[j])
+            for c, r in zip(slacks, rows, strict=True):
+                others = np.flatnonzero(self.A[r])
+                inside[c] = bool(np.all(inside[others[others != c]]))
+            grown = int(inside.sum()) > before
+        return inside
+
     def box_from_q(self, q_lo: np.ndarray, q_hi: np.ndarray) -> np.ndarray:
         """The initial box restricted to model coordinates in ``[q_lo, q_hi]``."""
         box = self.initial_box.copy()

@@ -700,8 +700,16 @@ def test_a_joint_limit_may_cross_pi(limit):
     inside = [t for t in rocker_dead_angles()
               if bounds[0] + (t - bounds[0]) % (2 * pi) <= bounds[1]]
     assert len(inside) == 2
+    outside = [t for t in rocker_dead_angles() if t not in inside]
     records, _ = pipeline.solve(model, "inverse", 0.1, processes=1)
-    assert len(records) == 2
-    for record in records:
-        lo, hi = record["intervals"][rocker]
-        assert sum(lo - 1e-9 <= t + k * 2 * pi <= hi + 1e-9 for t in inside for k in (-1, 0, 1))
+    ranges = [record["intervals"][rocker] for record in records]
+
+    def holds(interval: list[float], t: float) -> bool:
+        """Whether the rocker's interval of a box holds the angle t (modulo 2 pi)."""
+        return any(interval[0] - 1e-9 <= t + k * 2 * pi <= interval[1] + 1e-9 for k in (-1, 0, 1))
+
+    # Every dead point inside is in a box and every box is at one: a neighbour of a point's
+    # box that the contractors cannot empty at sigma may be there too; the outside ones not.
+    assert all(any(holds(r, t) for r in ranges) for t in inside)
+    assert all(any(holds(r, t) for t in inside) for r in ranges)
+    assert not any(holds(r, t) for r in ranges for t in outside)

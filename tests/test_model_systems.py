@@ -1,11 +1,13 @@
 """build_system: solutions of the model are solutions of the expanded form, inside its bounds."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from test_model_compile import example, solve_config
 
+from solver import tests_spec
 from solver.model import (
     CONFIG,
     FORWARD,
@@ -198,3 +200,33 @@ def test_empty_kernel_vector_gives_an_infeasible_row():
     assert len(system.xi_index["xi_p"]) == 0
     empty = np.all(system.A == 0.0, axis=1)
     assert np.any(empty & (system.b != 0.0))
+
+
+def canonical(system) -> tuple:
+    """A system by the names of its variables, so two column orders compare equal."""
+    n = system.names
+    rows = sorted(repr((sorted((n[c], float(r[c])) for c in np.flatnonzero(r)), float(b)))
+                  for r, b in zip(system.A, system.b, strict=True))
+    bounds = zip(system.lo.tolist(), system.hi.tolist(), strict=True)
+    return (dict(zip(n, bounds, strict=True)), rows,
+            sorted((n[k], n[i]) for k, i in system.squares),
+            sorted((n[k], n[i], n[j]) for k, i, j in system.products), n[: system.n_q])
+
+
+KERNEL_EXAMPLES = [str(p) for p in sorted(Path("examples").glob("**/*.json"))
+                   if compile_mechanism(load_mechanism(str(p))).has_roles]
+
+
+@pytest.mark.parametrize("path", KERNEL_EXAMPLES)
+def test_model_part_of_every_kernel_system_is_the_configuration_system(path):
+    """The part of a kernel system in the model coordinates alone (its split LP shrinks run
+    on it) is Phi = 0 as build_system makes it on its own, for every example and every
+    system of the solve and the classification, and its columns are the same variables."""
+    model = compile_mechanism(load_mechanism(path))
+    expected = canonical(build_system(model, CONFIG))
+    tests = [tests_spec.spec(t) for t in tests_spec.default_schedule()]
+    for system_spec in (FORWARD, INVERSE, *tests):
+        system = build_system(model, system_spec)
+        part, columns = system.model_part
+        assert canonical(part) == expected, system_spec.name
+        assert tuple(system.names[c] for c in columns) == part.names

@@ -8,7 +8,7 @@ from test_model_compile import example, solve_config
 from test_model_systems import unit_null_vector
 
 from solver.model import FORWARD, INVERSE, build_system, lift
-from solver.paver import Paver, solve_paver
+from solver.paver import SPLIT_WIDTH, Paver, PaveStats, solve_paver
 
 SIGMA = 0.1
 TOL = 1e-12  # the points come from Newton and an SVD: exact to about 1e-15, not to the bit
@@ -65,3 +65,25 @@ def test_known_singular_points_lie_in_solution_boxes(block: str, paver_of, sigma
         assert inside.any(), "a singular configuration was lost"
         widths = sols[:, 1, : paver.n_split] - sols[:, 0, : paver.n_split]
         assert widths.max() < sigma
+
+
+@pytest.mark.parametrize("block", ["L_I", "L_O"])
+def test_split_shrinks_keep_known_singular_points(block: str) -> None:
+    """Boxes at least SPLIT_WIDTH wide get split LP shrinks in the solve's paver (the model
+    part's LP on q, the system's own on the kernel vector): on boxes from that width to
+    2.5 around singular configurations, off-centre, every shrink keeps the point."""
+    model = example("planar_2dof")
+    system = build_system(model, FORWARD if block == "L_I" else INVERSE)
+    paver = solve_paver(system, model)
+    rng = np.random.default_rng(11)
+    n_q = system.n_q
+    for x in singular_points(model, block, 4):
+        for width in (SPLIT_WIDTH, 1.0, 2.5):
+            offset = rng.uniform(0.0, width, n_q)
+            box = system.box_from_q(x[:n_q] - offset, x[:n_q] - offset + width)
+            stats, model_lps = PaveStats(), paver.model_lp.lps
+            shrunk = paver._contract_lp(box[0], box[1], SIGMA, stats)
+            assert paver.model_lp.lps > model_lps and stats.lps > 0
+            assert shrunk is not None, "a box around a singular configuration was emptied"
+            y, lo, hi = x[: system.n_y], shrunk[0][: system.n_y], shrunk[1][: system.n_y]
+            assert np.all((lo - TOL <= y) & (y <= hi + TOL)), "a singular configuration was lost"

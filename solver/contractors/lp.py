@@ -198,21 +198,22 @@ class LPShrink:
         return has_ray and self._ray_proves_empty(np.asarray(ray, dtype=float))
 
     def shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float = 0.0,
-               max_vars: int | None = None):
+               max_vars: int | None = None, variables: np.ndarray | None = None):
         """Return the shrunk ``(lo, hi)`` of a box, or ``None`` if the relaxation is proven empty.
 
-        The widest ``max_vars`` y variables (all by default) are optimised, none narrower than
-        ``min_width``.  A bound that an earlier LP's optimal point attains, or comes within
-        ``MIN_GAIN`` of the width of, needs no LP, and an LP whose optimum would move its bound
-        by less than ``MIN_GAIN`` of the width gets no proof (skipping never loses a solution:
-        the bound is only left as it was).
+        The widest ``max_vars`` of the y variables ``variables`` (all by default) are
+        optimised, none narrower than ``min_width``.  A bound that an earlier LP's optimal point
+        attains, or comes within ``MIN_GAIN`` of the width of, needs no LP, and an LP whose
+        optimum would move its bound by less than ``MIN_GAIN`` of the width gets no proof
+        (skipping never loses a solution: the bound is only left as it was).
         """
         lo, hi = lo.copy(), hi.copy()
         self._pass_box(lo, hi)
         n_y = self.system.n_y
         done_lo = (hi[:n_y] - lo[:n_y]) <= min_width
         done_hi = done_lo.copy()
-        order = np.argsort(lo[:n_y] - hi[:n_y], kind="stable")[:max_vars]
+        pool = np.arange(n_y) if variables is None else np.asarray(variables, np.int64)
+        order = pool[np.argsort(lo[pool] - hi[pool], kind="stable")][:max_vars]
         t = 0
         while True:
             t0 = time.perf_counter()
