@@ -280,7 +280,9 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     the floor, the inverse system at 0.05 gave every box of its fold surface a full shrink and
     did not finish in 46 minutes).  Above the floor they go down to sigma itself: at coarse
     sigma a box that is only propagated under sigma is mostly empty (the 3-RPR at 0.3: 26,643
-    boxes, 47 % with no singularity, against 8,429 and 20 % with these shrinks)."""
+    boxes, 47 % with no singularity, against 8,429 and 20 % with these shrinks).  Boxes at
+    least ``SPLIT_WIDTH`` wide get split shrinks (:meth:`Paver._split_shrink`): at sigma 0.3
+    the paper's example 20 % and the 3-RPR 17 % faster, with 6 % and 11 % fewer boxes."""
     if not system.kernels:
         return Paver(system, measure="q")
     return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,
