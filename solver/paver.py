@@ -198,8 +198,8 @@ class Paver:
                 sum(s.uncertified for s in shrinks))
 
     def _split_shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float):
-        """Shrink the model coordinates over the LP of the system's model part (a third of
-        the rows, half the columns) and then only the kernel vectors over the system's own LP;
+        """Shrink the model coordinates over the LP of the system's model part (half the
+        columns, under half the rows) and then only the kernel vectors over the system's own LP;
         ``None`` if either proves the box empty.  On wide boxes the kernel rows add little to
         the bounds of q (they bound it only near the singular set), and the kernel vectors'
         bounds, which they do give, are what the box's children build their relaxations on."""

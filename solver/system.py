@@ -142,9 +142,9 @@ class ExpandedSystem:
         Its rows are the linear rows over the model coordinates, the auxiliaries defined from
         them (transitively) and the slacks whose row lies in those, with the definitions they
         read; kernel vectors, everything built on them and rows without variables (the
-        infeasible row of an empty kernel) are left out.  For a kernel system
-        that is ``Phi = 0`` (the configuration system, up to the order of its columns).  Every
-        solution of this system, restricted to the columns, solves the part: it relaxes this one.
+        infeasible row of an empty kernel) are left out.  For a kernel system that is
+        ``Phi = 0`` (the configuration system, up to the order of its columns).  Every solution
+        of this system, restricted to the columns, solves the part: it relaxes this one.
         """
         inside = self._model_variables()
         keep = [r for r in range(len(self.A))
