@@ -169,19 +169,16 @@ class ExpandedSystem:
 
     def _model_variables(self) -> np.ndarray:
         """Which variables are the model coordinates or determined by them alone: defined from
-        such variables, or slacks whose row holds only such variables besides the slack."""
+        such variables, or slacks whose row holds only such variables besides the slack.  One
+        pass in the order ``lift_point`` sets them: a definition reads only y variables and
+        earlier definitions (:attr:`definition_levels`), a slack's row is solved after them."""
         inside = np.zeros(self.n_x, dtype=bool)
         inside[: self.n_q] = True
-        slacks, rows = self.slack_rows
-        grown = True
-        while grown:  # a definition may read a slack, a slack's row a defined variable
-            before = int(inside.sum())
-            for k, i, j in self.definition_order:
-                inside[k] = inside[i] and (j < 0 or inside[j])
-            for c, r in zip(slacks, rows, strict=True):
-                others = np.flatnonzero(self.A[r])
-                inside[c] = bool(np.all(inside[others[others != c]]))
-            grown = int(inside.sum()) > before
+        for k, i, j in self.definition_order:
+            inside[k] = inside[i] and (j < 0 or inside[j])
+        for c, r in zip(*self.slack_rows, strict=True):
+            others = np.flatnonzero(self.A[r])
+            inside[c] = bool(np.all(inside[others[others != c]]))
         return inside
 
     def box_from_q(self, q_lo: np.ndarray, q_hi: np.ndarray) -> np.ndarray:
