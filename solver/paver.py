@@ -2,9 +2,9 @@
 
 A box is contracted by interval propagation and, while that still shrinks it significantly, by
 the LP shrink.  An empty box is dropped, a box whose y variables are all narrower than ``sigma``
-is a solution box, any other box is bisected on its widest y variable.  Boxes are processed in
-batches (propagation is vectorised over a batch) but each box's subtree depends on that box
-alone, so runs split over processes or machines give the same solution boxes.
+is a solution box, any other box is bisected (:meth:`Paver.split_variable`).  Boxes are
+processed in batches (propagation is vectorised over a batch) but each box's subtree depends on
+that box alone, so runs split over processes or machines give the same solution boxes.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from solver.contractors import KernelContractor, Linearization, LPShrink, Propagation
+from solver.smear import largest_smear, widest
 from solver.system import ExpandedSystem
 
 RHO = 0.9
@@ -70,14 +71,8 @@ class PaveResult:
         return len(self.frontier) == 0
 
 
-def widest(box: np.ndarray, n_split: int) -> int:
-    """Index of the widest of the first ``n_split`` variables of a box (lowest on ties)."""
-    return int(np.argmax(box[1, :n_split] - box[0, :n_split]))
-
-
-def bisect(box: np.ndarray, n_split: int) -> tuple[np.ndarray, np.ndarray]:
-    """Split a box at the midpoint of its widest splittable variable."""
-    j = widest(box, n_split)
+def bisect(box: np.ndarray, j: int) -> tuple[np.ndarray, np.ndarray]:
+    """Split a box at the midpoint of its variable ``j``."""
     mid = 0.5 * (box[0, j] + box[1, j])
     left, right = box.copy(), box.copy()
     left[1, j] = mid
@@ -211,6 +206,14 @@ class Paver:
         lo[cols], hi[cols] = part
         return self.lp.shrink(lo, hi, min_width=min_width, variables=self.xi)
 
+    def split_variable(self, box: np.ndarray) -> int:
+        """The variable a box is bisected on: on a kernel system, a box at least
+        ``SPLIT_WIDTH`` wide is halved in its coordinate of largest smear
+        (``solver.smear``), any other box in its widest."""
+        if self.model_lp is not None and float(self.sizes(box[0], box[1])) >= SPLIT_WIDTH:
+            return largest_smear(self.system, box, self.n_split)
+        return widest(box, self.n_split)
+
     def run(self, sigma: float, boxes: np.ndarray | None = None,
             limits: Limits = Limits()) -> PaveResult:
         """Pave ``boxes`` (default: the initial box) down to solution boxes narrower than sigma."""
@@ -246,7 +249,8 @@ class Paver:
                     solutions.append(np.stack(box))
                     continue
                 stats.splits += 1
-                children.extend(bisect(np.stack(box), self.n_split))
+                box = np.stack(box)
+                children.extend(bisect(box, self.split_variable(box)))
             stack.extend(reversed(children))
         stats.solutions = len(solutions)
         stats.seconds = time.perf_counter() - t0
@@ -282,7 +286,9 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     sigma a box that is only propagated under sigma is mostly empty (the 3-RPR at 0.3: 26,643
     boxes, 47 % with no singularity, against 8,429 and 20 % with these shrinks).  Boxes at
     least ``SPLIT_WIDTH`` wide get split shrinks (:meth:`Paver._split_shrink`): at sigma 0.3
-    the paper's example 20 % and the 3-RPR 17 % faster, with 6 % and 11 % fewer boxes."""
+    the paper's example 20 % and the 3-RPR 17 % faster, with 6 % and 11 % fewer boxes.  Such
+    boxes are also bisected where the equations vary most (:meth:`Paver.split_variable`): at
+    sigma 0.1 the 3-RPR's forward solve 9 % fewer boxes in 24 % less time."""
     if not system.kernels:
         return Paver(system, measure="q")
     return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,
