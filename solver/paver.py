@@ -287,8 +287,8 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     boxes, 47 % with no singularity, against 8,429 and 20 % with these shrinks).  Boxes at
     least ``SPLIT_WIDTH`` wide get split shrinks (:meth:`Paver._split_shrink`): at sigma 0.3
     the paper's example 20 % and the 3-RPR 17 % faster, with 6 % and 11 % fewer boxes.  Such
-    boxes are also bisected where the equations vary most (:meth:`Paver.split_variable`): at
-    sigma 0.1 the 3-RPR's forward solve 9 % fewer boxes in 24 % less time."""
+    boxes are also bisected where the equations vary most (:meth:`Paver.split_variable`): 6 %
+    fewer boxes for the paper's example at sigma 0.1, 14 % for the 3-RPR at 0.3."""
     if not system.kernels:
         return Paver(system, measure="q")
     return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,

@@ -9,7 +9,7 @@ from test_paver_singular import TOL, singular_points
 
 from solver.model import FORWARD, INVERSE, build_system
 from solver.paver import SPLIT_WIDTH, solve_paver
-from solver.smear import SHARE, largest_smear, widest
+from solver.smear import SHARE, largest_smear, smears, widest
 from solver.system import ExpandedSystem, lift_definitions
 
 
@@ -24,58 +24,57 @@ def parabola(y_width: float) -> ExpandedSystem:
 
 
 def test_the_narrower_but_more_sensitive_coordinate_is_halved() -> None:
-    """``y`` moves the equation 100 times as fast as ``x`` does at most: the smear picks it
-    while it is at least SHARE as wide as ``x``, the widest coordinate otherwise."""
+    """``y`` moves the equation 100 times as fast as ``x`` (at most 2 on the box) does: the
+    smears are ``1 * 2`` and ``0.8 * 100``, and ``y`` is halved while it is at least SHARE as
+    wide as ``x``, ``x`` (the widest) otherwise."""
     system = parabola(0.8)
     box = np.stack([system.lo, system.hi])
+    np.testing.assert_allclose(smears(system, box, 2), [2.0, 80.0])
     assert widest(box, 2) == 0 and largest_smear(system, box, 2) == 1
     narrow = parabola(0.99 * SHARE)
     assert largest_smear(narrow, np.stack([narrow.lo, narrow.hi]), 2) == 0
 
 
-def smear_by_differences(system: ExpandedSystem, box: np.ndarray) -> np.ndarray:
-    """Each coordinate's width times ``sum_r |d(A x - b)_r / dq_j|`` at the box's centre, the
-    derivative by central differences with every definition re-evaluated."""
-    n_q = system.n_q
-    centre = 0.5 * (box[0] + box[1])
-    smear = np.zeros(n_q)
-    for j in range(n_q):
-        h = 1e-6 * max(1.0, abs(centre[j]))
-        ends = []
-        for sign in (1.0, -1.0):
-            x = centre.copy()
-            x[j] += sign * h
-            lift_definitions(x, system.definition_order)
-            ends.append(system.A @ x)
-        smear[j] = (box[1, j] - box[0, j]) * np.abs((ends[0] - ends[1]) / (2 * h)).sum()
-    return smear
+def sensitivity_at(system: ExpandedSystem, x: np.ndarray, j: int) -> float:
+    """``sum_r sum_k |A_rk| |dx_k / dq_j|`` at the point ``x``, the derivatives by central
+    differences with every definition re-evaluated (the other free variables held)."""
+    h = 1e-6 * max(1.0, abs(x[j]))
+    ends = []
+    for sign in (1.0, -1.0):
+        moved = x.copy()
+        moved[j] += sign * h
+        lift_definitions(moved, system.definition_order)
+        ends.append(moved)
+    derivative = np.abs((ends[0] - ends[1]) / (2 * h))
+    return float(np.abs(system.A).sum(axis=0) @ derivative)
 
 
 @pytest.mark.parametrize(("name", "spec"), [("planar_2dof", FORWARD), ("planar_2dof", INVERSE),
                                             ("3rpr", FORWARD)])
-def test_the_smear_matches_finite_differences(name: str, spec) -> None:
-    """On random sub-boxes of a kernel system, the coordinate chosen has the largest smear by
-    finite differences among those at least SHARE as wide as the widest; on most boxes it is
-    not the widest one."""
+def test_the_smear_bounds_the_sensitivity_everywhere_in_the_box(name: str, spec) -> None:
+    """On random sub-boxes of a kernel system, each coordinate's smear is at least its width
+    times the sensitivity of the equations at points of the box (finite differences), and
+    the coordinate it picks is often not the widest one."""
     model = example(name)
     system = build_system(model, spec)
     rng = np.random.default_rng(5)
     lo0, hi0 = system.initial_box
-    n_q = system.n_q
-    checked = differs = 0
-    for _ in range(60):
+    n_q, n_y = system.n_q, system.n_y
+    differs = 0
+    for _ in range(40):
         centre = rng.uniform(lo0[:n_q], hi0[:n_q])
         half = 0.5 * rng.uniform(0.4, 1.2, n_q)
         box = system.box_from_q(centre - half, centre + half)
+        smear = smears(system, box, n_q)
         widths = box[1, :n_q] - box[0, :n_q]
-        smear = np.where(widths >= SHARE * widths.max(), smear_by_differences(system, box), -1)
-        first, second = np.sort(smear)[::-1][:2]
-        if first - second < 1e-6 * first:
-            continue  # a near tie that the differences' error may decide either way
-        checked += 1
-        assert largest_smear(system, box, n_q) == int(np.argmax(smear))
-        differs += int(np.argmax(smear)) != widest(box, n_q)
-    assert checked >= 50 and differs >= 10
+        for _ in range(5):
+            x = np.zeros(system.n_x)
+            x[:n_y] = rng.uniform(box[0, :n_y], box[1, :n_y])
+            lift_definitions(x, system.definition_order)
+            for j in range(n_q):
+                assert widths[j] * sensitivity_at(system, x, j) <= smear[j] * (1 + 1e-6) + 1e-9
+        differs += largest_smear(system, box, n_q) != widest(box, n_q)
+    assert differs >= 10
 
 
 @pytest.mark.parametrize("block", ["L_I", "L_O"])
