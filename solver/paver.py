@@ -162,7 +162,7 @@ class Paver:
             size = float(self.sizes(lo, hi))
             if size < sigma:
                 return lo, hi
-            split = self.model_lp is not None and size >= SPLIT_WIDTH
+            split = self._wide(size)
             small = not split and size < self.full_lp_width(sigma)
             narrow = not split and not small and size < NARROW_FACTOR * sigma
             before = self._lp_counts()
@@ -210,9 +210,14 @@ class Paver:
         """The variable a box is bisected on: on a kernel system, a box at least
         ``SPLIT_WIDTH`` wide is halved in its coordinate of largest smear
         (``solver.smear``), any other box in its widest."""
-        if self.model_lp is not None and float(self.sizes(box[0], box[1])) >= SPLIT_WIDTH:
+        if self._wide(float(self.sizes(box[0], box[1]))):
             return largest_smear(self.system, box, self.n_split)
         return widest(box, self.n_split)
+
+    def _wide(self, size: float) -> bool:
+        """Whether a box of this size gets split shrinks and is bisected by smear: a kernel
+        system's box at least ``SPLIT_WIDTH`` wide."""
+        return self.model_lp is not None and size >= SPLIT_WIDTH
 
     def run(self, sigma: float, boxes: np.ndarray | None = None,
             limits: Limits = Limits()) -> PaveResult:
