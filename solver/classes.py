@@ -15,12 +15,18 @@ input columns of ``L`` (``N - n``, ``n`` and ``n`` columns).  Then ``rP = dim P`
 
 from __future__ import annotations
 
+import functools
+
+import numba
 import numpy as np
 
 TYPES = ("RI", "RO", "RPM", "II", "IO", "IIM")
 R_PART = ("RI", "RO", "RPM")
 I_PART = ("IO", "II", "IIM")
 GENERIC_SIZE = (6, 3)
+JACOBI_SWEEPS = 60
+JACOBI_TOL = 1e-15
+JACOBI_FLOOR = 1e-34
 
 Ranks = tuple[int, int, int, int]
 Class = tuple[str, ...]
@@ -44,6 +50,7 @@ def as_class(types: frozenset[str] | set[str]) -> Class:
     return tuple(t for t in TYPES if t in types)
 
 
+@functools.cache
 def class_of_ranks(N: int, n: int, r: int, rI: int, rO: int, rP: int) -> Class:
     """The class of a configuration with the given ranks (empty tuple: nonsingular)."""
     return as_class(types_of_ranks(N, n, r, rI, rO, rP))
@@ -86,6 +93,64 @@ def singular_values(M: np.ndarray) -> np.ndarray:
     return np.linalg.svd(M, compute_uv=False)
 
 
+@numba.njit(cache=True)
+def jacobi_singular_values(M: np.ndarray) -> np.ndarray:
+    """Singular values of a small matrix, largest first, by one-sided Jacobi rotations of its
+    shorter side's vectors until every pair is orthogonal to working precision (no factors
+    computed: several times faster than LAPACK on these sizes).  A vector shorter than
+    ``sqrt(JACOBI_FLOOR)`` times the matrix's Frobenius norm is left as it is: its value is
+    rounding noise, far below any rank threshold."""
+    A = np.ascontiguousarray(M.T) if M.shape[1] > M.shape[0] else M.copy()
+    m, k = A.shape
+    negligible = JACOBI_FLOOR * np.sum(A * A)
+    for _ in range(JACOBI_SWEEPS):
+        rotated = False
+        for i in range(k - 1):
+            for j in range(i + 1, k):
+                alpha = beta = gamma = 0.0
+                for r in range(m):
+                    alpha += A[r, i] * A[r, i]
+                    beta += A[r, j] * A[r, j]
+                    gamma += A[r, i] * A[r, j]
+                if (min(alpha, beta) <= negligible
+                        or gamma * gamma <= JACOBI_TOL * JACOBI_TOL * alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                if abs(zeta) > 1e150:
+                    t = 0.5 / zeta
+                else:
+                    t = np.sign(zeta) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                    if zeta == 0.0:
+                        t = 1.0
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = c * t
+                for r in range(m):
+                    a_i, a_j = A[r, i], A[r, j]
+                    A[r, i] = c * a_i - s * a_j
+                    A[r, j] = s * a_i + c * a_j
+        if not rotated:
+            break
+    values = np.zeros(k)
+    for c in range(k):
+        values[c] = np.sqrt(np.sum(A[:, c] * A[:, c]))
+    return np.sort(values)[::-1]
+
+
+@numba.njit(cache=True)
+def _block_values(L: np.ndarray, blocks: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The singular values of the column blocks of ``L``, concatenated (largest first per
+    block), and where each block's values end."""
+    ends = np.zeros(len(blocks) + 1, np.int64)
+    for k, cols in enumerate(blocks):
+        ends[k + 1] = ends[k] + (min(L.shape[0], len(cols)) if len(cols) else 0)
+    values = np.zeros(ends[-1])
+    for k, cols in enumerate(blocks):
+        if ends[k + 1] > ends[k]:
+            values[ends[k]:ends[k + 1]] = jacobi_singular_values(L[:, cols])
+    return values, ends
+
+
 def class_of_matrix(
     L: np.ndarray,
     cols_I: np.ndarray,
@@ -100,16 +165,14 @@ def class_of_matrix(
     ``L, L_I, L_O, L_P``): how clearly the numerical ranks are separated.
     """
     N, n = L.shape[0], L.shape[1] - L.shape[0]
-    svs = {
-        "L": singular_values(L),
-        "L_I": singular_values(L[:, cols_I]),
-        "L_O": singular_values(L[:, cols_O]),
-        "L_P": singular_values(L[:, cols_P]),
-    }
-    scale = max(1.0, float(svs["L"][0]) if len(svs["L"]) else 0.0)
+    every, ends = _block_values(np.asarray(L, dtype=float),
+                                (np.arange(L.shape[1]), *(np.asarray(c, np.int64)
+                                                          for c in (cols_I, cols_O, cols_P))))
+    scale = max(1.0, float(every[0]) if ends[1] else 0.0)
     threshold = tol * scale
-    ranks = {name: int(np.sum(s > threshold)) for name, s in svs.items()}
-    every = np.concatenate(list(svs.values()))
+    names = ("L", "L_I", "L_O", "L_P")
+    svs = {name: every[ends[k]:ends[k + 1]] for k, name in enumerate(names)}
+    ranks = {name: int(np.count_nonzero(s > threshold)) for name, s in svs.items()}
     zero, nonzero = every[every <= threshold], every[every > threshold]
     largest_zero = max(float(zero.max()) if len(zero) else 0.0, 1e-16 * scale)
     smallest_nonzero = float(nonzero.min()) if len(nonzero) else threshold

@@ -46,6 +46,25 @@ def lift_point(x, order, cols, rows, A, b) -> None:
         x[c] = total / A[r, c]
 
 
+@numba.njit(cache=True)
+def _largest_residual(A, b, squares, products, x) -> float:
+    """The largest absolute value of the equations at ``x`` (linear rows, squares, products);
+    infinite where one is NaN."""
+    worst = 0.0
+    for r in range(A.shape[0]):
+        total = -b[r]
+        for k in range(A.shape[1]):
+            total += A[r, k] * x[k]
+        worst = max(worst, abs(total)) if total == total else np.inf
+    for t in range(len(squares)):
+        v = x[squares[t, 0]] - x[squares[t, 1]] * x[squares[t, 1]]
+        worst = max(worst, abs(v)) if v == v else np.inf
+    for t in range(len(products)):
+        v = x[products[t, 0]] - x[products[t, 1]] * x[products[t, 2]]
+        worst = max(worst, abs(v)) if v == v else np.inf
+    return worst
+
+
 @dataclass(frozen=True, eq=False)
 class ExpandedSystem:
     """A system ``Lambda(x) = 0, Gamma(x) = 0`` with globally valid initial bounds."""
@@ -198,6 +217,12 @@ class ExpandedSystem:
                 x[pr[:, 0]] - x[pr[:, 1]] * x[pr[:, 2]],
             ]
         )
+
+    def max_residual(self, x: np.ndarray) -> float:
+        """The largest absolute residual of :meth:`residual` at a point, compiled (infinite if
+        one is NaN): what the Newton checks compare with their tolerance."""
+        return _largest_residual(self.A, self.b, self.squares, self.products,
+                                 np.asarray(x, dtype=float))
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """Jacobian of :meth:`residual` at a point."""

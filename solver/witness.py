@@ -118,7 +118,7 @@ def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
     if not np.all(np.isfinite(x)):
         return False
     inside = np.all(x >= box[0] - BOX_TOL) and np.all(x <= box[1] + BOX_TOL)
-    return bool(inside and np.max(np.abs(system.residual(x)), initial=0.0) < RESIDUAL_TOL)
+    return bool(inside and system.max_residual(x) < RESIDUAL_TOL)
 
 
 def violation(box: np.ndarray, x: np.ndarray) -> float:
@@ -142,7 +142,7 @@ def orient(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray
 def polish(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray | None:
     """A solution in ``box`` reached by Newton from ``x`` (signs of the xi blocks oriented)."""
     x = gauss_newton(system, lift(system, x[: system.n_y]), q_box=box[:, : system.n_q])
-    if np.max(np.abs(system.residual(x)), initial=0.0) >= RESIDUAL_TOL:
+    if system.max_residual(x) >= RESIDUAL_TOL:
         return None
     x = orient(system, box, x)
     return x if solves(system, box, x) else None
@@ -215,7 +215,7 @@ def box_starts(q_lo: np.ndarray, q_hi: np.ndarray, count: int) -> list[np.ndarra
 def project(config: ExpandedSystem, q: np.ndarray) -> np.ndarray:
     """A configuration near ``q``: Newton on ``Phi = 0`` alone (``q`` itself if that fails)."""
     x = gauss_newton(config, lift(config, q))
-    ok = np.max(np.abs(config.residual(x)), initial=0.0) < RESIDUAL_TOL
+    ok = config.max_residual(x) < RESIDUAL_TOL
     return x[: config.n_q] if ok else q
 
 

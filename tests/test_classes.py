@@ -9,6 +9,7 @@ from solver.classes import (
     class_of_matrix,
     classes_for,
     feasible_ranks,
+    jacobi_singular_values,
     table_position,
     types_of_ranks,
 )
@@ -123,6 +124,27 @@ def test_class_of_matrix_reports_ranks_and_gap():
         r, rI, rO, rP = ranks
         assert report["ranks"] == {"L": r, "L_I": rI, "L_O": rO, "L_P": rP}
         assert report["gap"] > 1e6
+
+
+def test_jacobi_singular_values_match_lapack():
+    """Matrices of every shape up to 8 x 8 with singular values spread over 14 decades, some
+    exactly zero: the values agree with LAPACK's to a few units of rounding of the largest."""
+    rng = np.random.default_rng(5)
+    for _ in range(3000):
+        m, k = rng.integers(1, 9, 2)
+        r = min(m, k)
+        U = np.linalg.qr(rng.standard_normal((m, m)))[0]
+        V = np.linalg.qr(rng.standard_normal((k, k)))[0]
+        values = 10.0 ** rng.uniform(-12, 2, r)
+        values[rng.random(r) < 0.3] = 0.0
+        S = np.zeros((m, k))
+        S[range(r), range(r)] = np.sort(values)[::-1]
+        M = U @ S @ V.T
+        expected = np.linalg.svd(M, compute_uv=False)
+        got = jacobi_singular_values(M)
+        assert got.shape == expected.shape
+        assert np.all(np.abs(got - expected) <= 1e-14 * max(expected[0], 1e-300))
+    assert jacobi_singular_values(np.zeros((3, 5))).tolist() == [0.0, 0.0, 0.0]
 
 
 def test_t7_empty_leaves_only_ro_ii():

@@ -230,3 +230,18 @@ def test_model_part_of_every_kernel_system_is_the_configuration_system(path):
         part, columns = system.model_part
         assert canonical(part) == expected, system_spec.name
         assert tuple(system.names[c] for c in columns) == part.names
+
+
+def test_max_residual_is_the_largest_residual():
+    """The compiled check Newton's results are held to: the largest |residual| at random
+    points of every system of the example, and infinite at a point with a NaN."""
+    model = example("planar_2dof")
+    rng = np.random.default_rng(2)
+    for spec in (CONFIG, FORWARD, INVERSE, tests_spec.spec("T8")):
+        system = build_system(model, spec)
+        for _ in range(20):
+            x = system.lo + rng.random(system.n_x) * (system.hi - system.lo)
+            assert system.max_residual(x) == pytest.approx(np.max(np.abs(system.residual(x))),
+                                                           rel=1e-12, abs=1e-12)
+        x[-1] = np.nan
+        assert system.max_residual(x) == np.inf
