@@ -15,6 +15,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from solver.svd import singular_values
+
 MATRICES = ("L", "L_I", "L_O", "L_P")
 SIDES = ("left", "right")
 RELATIVE_MARGIN = 1e-9
@@ -27,8 +29,7 @@ def _spectra(M0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray
     D = np.maximum(hi - M0, M0 - lo)
     if M0.size == 0 or not np.all(np.isfinite(D)):
         return np.zeros(0), np.inf
-    sv = np.linalg.svd(np.ascontiguousarray(M0), False)[1]
-    return sv, np.linalg.svd(np.ascontiguousarray(D), False)[1][0] * (1.0 + RELATIVE_MARGIN)
+    return singular_values(M0), singular_values(D)[0] * (1.0 + RELATIVE_MARGIN)
 
 
 @numba.njit(cache=True)

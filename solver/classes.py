@@ -20,13 +20,12 @@ import functools
 import numba
 import numpy as np
 
+from solver.svd import singular_values
+
 TYPES = ("RI", "RO", "RPM", "II", "IO", "IIM")
 R_PART = ("RI", "RO", "RPM")
 I_PART = ("IO", "II", "IIM")
 GENERIC_SIZE = (6, 3)
-JACOBI_SWEEPS = 60
-JACOBI_TOL = 1e-15
-JACOBI_FLOOR = 1e-34
 
 Ranks = tuple[int, int, int, int]
 Class = tuple[str, ...]
@@ -86,57 +85,6 @@ def classes_for(N: int, n: int) -> tuple[Class, ...]:
 CLASSES: tuple[Class, ...] = classes_for(*GENERIC_SIZE)
 
 
-def singular_values(M: np.ndarray) -> np.ndarray:
-    """Singular values of a matrix, largest first (empty for a matrix without rows or columns)."""
-    if M.size == 0:
-        return np.zeros(0)
-    return np.linalg.svd(M, compute_uv=False)
-
-
-@numba.njit(cache=True)
-def jacobi_singular_values(M: np.ndarray) -> np.ndarray:
-    """Singular values of a small matrix, largest first, by one-sided Jacobi rotations of its
-    shorter side's vectors until every pair is orthogonal to working precision (no factors
-    computed: several times faster than LAPACK on these sizes).  A vector shorter than
-    ``sqrt(JACOBI_FLOOR)`` times the matrix's Frobenius norm is left as it is: its value is
-    rounding noise, far below any rank threshold."""
-    A = np.ascontiguousarray(M.T) if M.shape[1] > M.shape[0] else M.copy()
-    m, k = A.shape
-    negligible = JACOBI_FLOOR * np.sum(A * A)
-    for _ in range(JACOBI_SWEEPS):
-        rotated = False
-        for i in range(k - 1):
-            for j in range(i + 1, k):
-                alpha = beta = gamma = 0.0
-                for r in range(m):
-                    alpha += A[r, i] * A[r, i]
-                    beta += A[r, j] * A[r, j]
-                    gamma += A[r, i] * A[r, j]
-                if (min(alpha, beta) <= negligible
-                        or gamma * gamma <= JACOBI_TOL * JACOBI_TOL * alpha * beta):
-                    continue
-                rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                if abs(zeta) > 1e150:
-                    t = 0.5 / zeta
-                else:
-                    t = np.sign(zeta) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
-                    if zeta == 0.0:
-                        t = 1.0
-                c = 1.0 / np.sqrt(1.0 + t * t)
-                s = c * t
-                for r in range(m):
-                    a_i, a_j = A[r, i], A[r, j]
-                    A[r, i] = c * a_i - s * a_j
-                    A[r, j] = s * a_i + c * a_j
-        if not rotated:
-            break
-    values = np.zeros(k)
-    for c in range(k):
-        values[c] = np.sqrt(np.sum(A[:, c] * A[:, c]))
-    return np.sort(values)[::-1]
-
-
 @numba.njit(cache=True)
 def _block_values(L: np.ndarray, blocks: tuple) -> tuple[np.ndarray, np.ndarray]:
     """The singular values of the column blocks of ``L``, concatenated (largest first per
@@ -147,7 +95,7 @@ def _block_values(L: np.ndarray, blocks: tuple) -> tuple[np.ndarray, np.ndarray]
     values = np.zeros(ends[-1])
     for k, cols in enumerate(blocks):
         if ends[k + 1] > ends[k]:
-            values[ends[k]:ends[k + 1]] = jacobi_singular_values(L[:, cols])
+            values[ends[k]:ends[k + 1]] = singular_values(L[:, cols])
     return values, ends
 
 

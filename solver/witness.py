@@ -10,6 +10,8 @@ complete.
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
 
@@ -28,6 +30,7 @@ STALL_ITERATIONS = 12
 STALL_RESIDUAL = 1e-5
 ESCAPE_RATE = 0.5
 ESCAPE_RESIDUAL = 1e-2
+PLANS = 256  # start plans kept: a classifier's test systems, for many models in a worker
 
 
 @numba.njit(cache=True)
@@ -176,32 +179,43 @@ def smallest_direction(K: np.ndarray, C: np.ndarray) -> np.ndarray:
     return Q @ v
 
 
+@functools.lru_cache(maxsize=PLANS)
+def _start_plan(model, system: ExpandedSystem, spec) -> tuple:
+    """How :func:`start_point` fills the kernel vectors of a test system: per kernel (fewest
+    entries first, then widest matrix), its columns of L, whether it is a left kernel, its
+    place in x, and for each already chosen partner its position and the paired entries."""
+    order = sorted(
+        spec.kernels,
+        key=lambda k: (len(system.xi_index[k.name]), -len(model.column_indices(k.matrix))),
+    )
+    plan = []
+    for step, kernel in enumerate(order):
+        partners = []
+        for pair in spec.orthogonal:
+            other = {pair.a: pair.b, pair.b: pair.a}.get(kernel.name)
+            earlier = [t for t in range(step) if order[t].name == other]
+            if earlier:
+                mine, theirs = kernel_positions(model, kernel, order[earlier[0]])
+                partners.append((earlier[0], mine, theirs))
+        plan.append((model.column_indices(kernel.matrix), kernel.side == "left",
+                     system.xi_index[kernel.name], partners))
+    return tuple(plan)
+
+
 def start_point(model, system: ExpandedSystem, spec, q: np.ndarray) -> np.ndarray:
     """A start for Newton on a test system: ``q``, each xi the direction of its matrix closest to
     a kernel vector (orthogonal to its already chosen partners), auxiliaries evaluated."""
     L = model.L_at(q)
     x = np.zeros(system.n_y)
     x[: system.n_q] = q
-    kernels = {k.name: k for k in spec.kernels}
-    chosen: dict[str, np.ndarray] = {}
-    order = sorted(
-        spec.kernels,
-        key=lambda k: (len(system.xi_index[k.name]), -len(model.column_indices(k.matrix))),
-    )
-    for kernel in order:
-        M = model.submatrix(kernel.matrix, L)
-        K = M.T if kernel.side == "left" else M
-        constraints = []
-        for pair in spec.orthogonal:
-            other = {pair.a: pair.b, pair.b: pair.a}.get(kernel.name)
-            if other in chosen:
-                mine, theirs = kernel_positions(model, kernel, kernels[other])
-                row = np.zeros(K.shape[1])
-                row[mine] = chosen[other][theirs]
-                constraints.append(row)
-        C = np.array(constraints) if constraints else np.zeros((0, K.shape[1]))
-        chosen[kernel.name] = smallest_direction(np.ascontiguousarray(K, float), C)
-        x[system.xi_index[kernel.name]] = chosen[kernel.name]
+    chosen: list[np.ndarray] = []
+    for columns, left, place, partners in _start_plan(model, system, spec):
+        K = np.ascontiguousarray(L[:, columns].T if left else L[:, columns])
+        C = np.zeros((len(partners), K.shape[1]))
+        for row, (step, mine, theirs) in enumerate(partners):
+            C[row, mine] = chosen[step][theirs]
+        chosen.append(smallest_direction(K, C))
+        x[place] = chosen[-1]
     return lift(system, x[: system.n_y])
 
 

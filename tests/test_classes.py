@@ -9,10 +9,10 @@ from solver.classes import (
     class_of_matrix,
     classes_for,
     feasible_ranks,
-    jacobi_singular_values,
     table_position,
     types_of_ranks,
 )
+from solver.svd import singular_values
 from solver.tests_spec import (
     BASIC,
     PAPER_ORDER,
@@ -126,7 +126,7 @@ def test_class_of_matrix_reports_ranks_and_gap():
         assert report["gap"] > 1e6
 
 
-def test_jacobi_singular_values_match_lapack():
+def test_singular_values_match_lapack():
     """Matrices of every shape up to 8 x 8 with singular values spread over 14 decades, some
     exactly zero: the values agree with LAPACK's to a few units of rounding of the largest."""
     rng = np.random.default_rng(5)
@@ -141,10 +141,10 @@ def test_jacobi_singular_values_match_lapack():
         S[range(r), range(r)] = np.sort(values)[::-1]
         M = U @ S @ V.T
         expected = np.linalg.svd(M, compute_uv=False)
-        got = jacobi_singular_values(M)
+        got = singular_values(M)
         assert got.shape == expected.shape
         assert np.all(np.abs(got - expected) <= 1e-14 * max(expected[0], 1e-300))
-    assert jacobi_singular_values(np.zeros((3, 5))).tolist() == [0.0, 0.0, 0.0]
+    assert singular_values(np.zeros((3, 5))).tolist() == [0.0, 0.0, 0.0]
 
 
 def test_t7_empty_leaves_only_ro_ii():
