@@ -19,7 +19,7 @@ from solver.classes import Class, class_of_matrix
 from solver.contractors.linearization import ordered_matmul, ordered_matvec, tangent
 from solver.leastsq import min_norm_solve
 from solver.model import lift
-from solver.system import ExpandedSystem, lift_definitions
+from solver.system import ExpandedSystem, lift_definitions, lift_point
 
 RESIDUAL_TOL = 1e-9
 BOX_TOL = 1e-9
@@ -116,30 +116,61 @@ def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERAT
                          iterations, q_box[0], q_box[1])
 
 
+@numba.njit(cache=True)
+def _within(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether every entry of ``x`` is finite and in ``[lo, hi]`` to ``BOX_TOL``."""
+    for i in range(len(x)):
+        if not (lo[i] - BOX_TOL <= x[i] <= hi[i] + BOX_TOL):
+            return False
+    return True
+
+
 def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
     """Whether ``x`` satisfies the system to ``RESIDUAL_TOL`` and lies in ``box`` to ``BOX_TOL``."""
-    if not np.all(np.isfinite(x)):
-        return False
-    inside = np.all(x >= box[0] - BOX_TOL) and np.all(x <= box[1] + BOX_TOL)
-    return bool(inside and system.max_residual(x) < RESIDUAL_TOL)
+    return bool(_within(x, box[0], box[1]) and system.max_residual(x) < RESIDUAL_TOL)
 
 
-def violation(box: np.ndarray, x: np.ndarray) -> float:
-    """How far ``x`` lies outside ``box`` (sum over the variables)."""
-    return float(np.sum(np.maximum(box[0] - x, 0.0) + np.maximum(x - box[1], 0.0)))
+@numba.njit(cache=True)
+def _violation(lo: np.ndarray, hi: np.ndarray, x: np.ndarray) -> float:
+    """How far ``x`` lies outside ``[lo, hi]`` (sum over the variables)."""
+    total = 0.0
+    for i in range(len(x)):
+        total += max(lo[i] - x[i], 0.0) + max(x[i] - hi[i], 0.0)
+    return total
+
+
+@numba.njit(cache=True)
+def _orient(x, blocks, ends, n_y, order, cols, rows, A, b, lo, hi):
+    """The flips of :func:`orient`, compiled: block ``k`` is ``blocks[ends[k]:ends[k + 1]]``."""
+    best = _violation(lo, hi, x)
+    for k in range(len(ends) - 1):
+        y = np.zeros(len(x))
+        y[:n_y] = x[:n_y]
+        for t in range(ends[k], ends[k + 1]):
+            y[blocks[t]] = -y[blocks[t]]
+        lift_point(y, order, cols, rows, A, b)
+        v = _violation(lo, hi, y)
+        if v < best:
+            x, best = y, v
+    return x
 
 
 def orient(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``x`` with each xi block's sign chosen to bring it inside ``box``: the kernel equations
     are homogeneous in each xi, so a flipped, re-lifted solution is still a solution and only
-    the symmetry-breaking inequality (its slack) tells the signs apart."""
-    for idx in system.xi_index.values():
-        y = x.copy()
-        y[idx] = -y[idx]
-        y = lift(system, y[: system.n_y])
-        if violation(box, y) < violation(box, x):
-            x = y
-    return x
+    the symmetry-breaking inequality (its slack) tells the signs apart.  Blocks are tried in
+    turn, each flip kept if it lowers how far the point lies outside the box."""
+    return _orient(np.asarray(x, dtype=float), *_xi_blocks(system), system.n_y,
+                   system.definition_order, *system.slack_rows, system.A, system.b,
+                   box[0], box[1])
+
+
+@functools.lru_cache(maxsize=PLANS)
+def _xi_blocks(system: ExpandedSystem) -> tuple[np.ndarray, np.ndarray]:
+    """A system's xi blocks as one index array and where each block ends (for numba)."""
+    blocks = list(system.xi_index.values())
+    flat = np.concatenate(blocks + [np.zeros(0, np.int64)]).astype(np.int64)
+    return flat, np.r_[0, np.cumsum([len(idx) for idx in blocks])].astype(np.int64)
 
 
 def polish(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray | None:
@@ -219,11 +250,18 @@ def start_point(model, system: ExpandedSystem, spec, q: np.ndarray) -> np.ndarra
     return lift(system, x[: system.n_y])
 
 
+@functools.lru_cache(maxsize=PLANS)
+def _unit_draws(count: int, n: int) -> np.ndarray:
+    """The fixed pseudo-random points of the unit cube that :func:`box_starts` scales (seeding a
+    generator costs more than the rest of a box's starts)."""
+    rng = np.random.default_rng(0)
+    return np.array([rng.random(n) for _ in range(count - 1)]).reshape(-1, n)
+
+
 def box_starts(q_lo: np.ndarray, q_hi: np.ndarray, count: int) -> list[np.ndarray]:
     """The box centre, then ``count - 1`` fixed pseudo-random points of the box."""
-    rng = np.random.default_rng(0)
     centre = 0.5 * (q_lo + q_hi)
-    return [centre] + [q_lo + rng.random(len(q_lo)) * (q_hi - q_lo) for _ in range(count - 1)]
+    return [centre] + [q_lo + u * (q_hi - q_lo) for u in _unit_draws(count, len(q_lo))]
 
 
 def project(config: ExpandedSystem, q: np.ndarray) -> np.ndarray:

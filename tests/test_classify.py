@@ -18,6 +18,7 @@ from solver.witness import (
     clear_ranks,
     find_point,
     gauss_newton,
+    orient,
     project,
     start_point,
     witness,
@@ -280,6 +281,27 @@ def test_newton_stops_early_only_where_its_limit_lies_outside_the_box(classifier
             elif not np.array_equal(boxed, free_run):
                 cut += 1
     assert kept >= 10 and cut >= 10
+
+
+def test_orient_undoes_a_flipped_kernel_vector(model, classifier):
+    """A T7+T8 solution with one xi block negated and re-lifted violates the symmetry-breaking
+    inequality; orient flips it back and the point is again a solution inside the box."""
+    system = classifier.system("T7+T8")
+    rng = np.random.default_rng(4)
+    checked = 0
+    for _ in range(40):
+        start = project(classifier.config, random_q(rng))
+        x = find_point(model, system, spec("T7+T8"), system.initial_box, [start])
+        if x is None:
+            continue
+        for idx in system.xi_index.values():
+            y = x.copy()
+            y[idx] = -y[idx]
+            y = lift(system, y[: system.n_y])
+            back = orient(system, system.initial_box, y)
+            assert np.allclose(back, x, atol=1e-12)
+            checked += 1
+    assert checked >= 2
 
 
 def test_box_starts_are_in_the_box_and_start_at_the_centre():
