@@ -91,11 +91,10 @@ def _block_values(L: np.ndarray, blocks: tuple) -> tuple[np.ndarray, np.ndarray]
     block), and where each block's values end."""
     ends = np.zeros(len(blocks) + 1, np.int64)
     for k, cols in enumerate(blocks):
-        ends[k + 1] = ends[k] + (min(L.shape[0], len(cols)) if len(cols) else 0)
+        ends[k + 1] = ends[k] + min(L.shape[0], len(cols))
     values = np.zeros(ends[-1])
     for k, cols in enumerate(blocks):
-        if ends[k + 1] > ends[k]:
-            values[ends[k]:ends[k + 1]] = singular_values(L[:, cols])
+        values[ends[k]:ends[k + 1]] = singular_values(L[:, cols])
     return values, ends
 
 

@@ -27,11 +27,11 @@ from solver.paver import Limits, Paver
 from solver.system import ExpandedSystem
 from solver.tests_spec import class_test, default_schedule, removes, spec
 from solver.witness import (
-    BOX_TOL,
     RESIDUAL_TOL,
     box_starts,
     clear_ranks,
     find_point,
+    inside_box,
     polish,
     project,
     witness,
@@ -242,7 +242,7 @@ class Classifier:
     def _record(self, x: np.ndarray, region: Region) -> None:
         """Compute the class at a solution point and keep it as a witness if it is in the box."""
         q = x[: len(self.model.qnames)]
-        inside = np.all(q >= region.q_lo - BOX_TOL) and np.all(q <= region.q_hi + BOX_TOL)
+        inside = inside_box(q, region.q_lo, region.q_hi)
         cls, record = witness(self.model, q)
         if inside and cls and record["residual"] < RESIDUAL_TOL and clear_ranks(record):
             region.seen.setdefault(cls, record)

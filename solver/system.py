@@ -144,6 +144,14 @@ class ExpandedSystem:
         return np.flatnonzero(~defined)
 
     @cached_property
+    def xi_blocks(self) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel vectors' indices as one array, and where each vector ends in it (block
+        ``k`` is ``flat[ends[k]:ends[k + 1]]``, in ``xi_index`` order): for compiled code."""
+        blocks = list(self.xi_index.values())
+        flat = np.concatenate(blocks + [np.zeros(0, np.int64)]).astype(np.int64)
+        return flat, np.r_[0, np.cumsum([len(idx) for idx in blocks])].astype(np.int64)
+
+    @cached_property
     def slack_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """The auxiliaries that no definition sets (slacks) and the linear row that fixes each;
         every such row holds one slack only, so all slacks are solved for at once."""

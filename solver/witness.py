@@ -30,7 +30,7 @@ STALL_ITERATIONS = 12
 STALL_RESIDUAL = 1e-5
 ESCAPE_RATE = 0.5
 ESCAPE_RESIDUAL = 1e-2
-PLANS = 256  # start plans kept: a classifier's test systems, for many models in a worker
+PLANS = 256  # entries of each cache here: a classifier's test systems, for many models
 
 
 @numba.njit(cache=True)
@@ -117,7 +117,7 @@ def gauss_newton(system: ExpandedSystem, x: np.ndarray, iterations: int = ITERAT
 
 
 @numba.njit(cache=True)
-def _within(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+def inside_box(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     """Whether every entry of ``x`` is finite and in ``[lo, hi]`` to ``BOX_TOL``."""
     for i in range(len(x)):
         if not (lo[i] - BOX_TOL <= x[i] <= hi[i] + BOX_TOL):
@@ -127,7 +127,7 @@ def _within(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
 
 def solves(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> bool:
     """Whether ``x`` satisfies the system to ``RESIDUAL_TOL`` and lies in ``box`` to ``BOX_TOL``."""
-    return bool(_within(x, box[0], box[1]) and system.max_residual(x) < RESIDUAL_TOL)
+    return bool(inside_box(x, box[0], box[1]) and system.max_residual(x) < RESIDUAL_TOL)
 
 
 @numba.njit(cache=True)
@@ -160,17 +160,9 @@ def orient(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray
     are homogeneous in each xi, so a flipped, re-lifted solution is still a solution and only
     the symmetry-breaking inequality (its slack) tells the signs apart.  Blocks are tried in
     turn, each flip kept if it lowers how far the point lies outside the box."""
-    return _orient(np.asarray(x, dtype=float), *_xi_blocks(system), system.n_y,
+    return _orient(np.asarray(x, dtype=float), *system.xi_blocks, system.n_y,
                    system.definition_order, *system.slack_rows, system.A, system.b,
                    box[0], box[1])
-
-
-@functools.lru_cache(maxsize=PLANS)
-def _xi_blocks(system: ExpandedSystem) -> tuple[np.ndarray, np.ndarray]:
-    """A system's xi blocks as one index array and where each block ends (for numba)."""
-    blocks = list(system.xi_index.values())
-    flat = np.concatenate(blocks + [np.zeros(0, np.int64)]).astype(np.int64)
-    return flat, np.r_[0, np.cumsum([len(idx) for idx in blocks])].astype(np.int64)
 
 
 def polish(system: ExpandedSystem, box: np.ndarray, x: np.ndarray) -> np.ndarray | None:
