@@ -7,9 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.optimize import linprog
+from test_model_compile import example
 from test_paver import circle_line, viviani
 
 from solver.contractors import LPShrink, simplex
+from solver.model import FORWARD, INVERSE, build_system
+from solver.paver import Limits, solve_paver
 
 
 def random_lp(seed: int, n: int = 12, m: int = 30, feasible: bool = True):
@@ -142,3 +145,33 @@ def test_the_shrink_agrees_with_its_highs_fallback(make) -> None:
     for a, b in zip(ours, theirs, strict=True):
         if a is not None:
             assert np.allclose(a[0], b[0], atol=1e-6) and np.allclose(a[1], b[1], atol=1e-6)
+
+
+@pytest.mark.parametrize("spec", [FORWARD, INVERSE])
+def test_the_multipliers_prove_the_optimum_on_a_kernel_system(spec) -> None:
+    """On the paper's kernel systems (20 equations among 53-57 columns), every ``min +-x_j``
+    over the LPs of boxes from the top of a solve: the proven Neumaier–Shcherbina bound from
+    the simplex's multipliers is at most its optimum and within 1e-7 of it, so the shrink's
+    bounds lose nothing to the proof."""
+    model = example("planar_2dof")
+    system = build_system(model, spec)
+    result = solve_paver(system, model).run(0.3, limits=Limits(max_boxes=40))
+    lp = LPShrink(system)
+    checked = 0
+    for lo, hi in result.frontier[:12]:
+        lp._pass_box(lo, hi)
+        for j in range(system.n_y):
+            for sense in (1.0, -1.0):
+                status, _ = simplex.dual_simplex(*lp._rows()[:4], lp.columns, lp.norms,
+                                                 lp.row_lo, lp.row_hi, lo, hi, j, sense,
+                                                 lp.hint, lp.start_basis, lp.state, lp.x, lp.y)
+                if status != simplex.OPTIMAL:
+                    continue
+                c = np.zeros(system.n_x)
+                c[j] = sense
+                bound = lp.safe_lower_bound(c, lp.y, lo, hi)
+                optimum = sense * lp.x[j]
+                assert bound <= optimum + 1e-9
+                assert bound >= optimum - 1e-7 * (1.0 + abs(optimum))
+                checked += 1
+    assert checked > 200
