@@ -162,15 +162,14 @@ def test_the_multipliers_prove_the_optimum_on_a_kernel_system(spec) -> None:
         lp._pass_box(lo, hi)
         for j in range(system.n_y):
             for sense in (1.0, -1.0):
-                status, _ = simplex.dual_simplex(*lp._rows()[:4], lp.columns, lp.norms,
-                                                 lp.row_lo, lp.row_hi, lo, hi, j, sense,
-                                                 lp.hint, lp.start_basis, lp.state, lp.x, lp.y)
+                status, x, y = solve(lp._rows()[:4], lp.row_lo, lp.row_hi, lo, hi, j, sense,
+                                     lp.start_basis)
                 if status != simplex.OPTIMAL:
                     continue
                 c = np.zeros(system.n_x)
                 c[j] = sense
-                bound = lp.safe_lower_bound(c, lp.y, lo, hi)
-                optimum = sense * lp.x[j]
+                bound = lp.safe_lower_bound(c, y, lo, hi)
+                optimum = sense * x[j]
                 assert bound <= optimum + 1e-9
                 assert bound >= optimum - 1e-7 * (1.0 + abs(optimum))
                 checked += 1
