@@ -88,6 +88,27 @@ def test_workers_outlive_a_redis_outage(durable_redis, service_settings, fleet_f
     assert any(said[0] in log for log in logs), logs[0][-3000:]
 
 
+
+def test_a_worker_started_while_redis_is_down_waits_for_it(durable_redis, service_settings,
+                                                           fleet_factory, tmp_path):
+    settings = service_settings.model_copy(update={"redis_url": durable_redis.url})
+    durable_redis.kill()
+    (worker,) = fleet_factory(settings).start(1)
+    log = tmp_path / "worker-0.log"
+    deadline = time.monotonic() + 60.0
+    while "worker.main redis unreachable" not in log.read_text():  # its RQ worker was refused
+        assert worker.poll() is None, log.read_text()[-3000:]
+        assert time.monotonic() < deadline, log.read_text()[-3000:]
+        time.sleep(0.1)
+    durable_redis.start()
+    with TestClient(create_app(settings)) as client:
+        job_id = submit(client, mechanism("arm2r"), sigma=0.1, classify=False)
+        info = wait_until(client, job_id)
+        assert info["status"] == "done", info
+        assert box_set(all_boxes(client, job_id, limit=100)) == box_set(
+            solved_records("arm2r", 0.1))
+    assert worker.poll() is None, log.read_text()[-3000:]
+
 def settle(pool: subprocess.Popen, log: Path, count: int, started: int,
            timeout: float = 60.0) -> list[int]:
     """Wait until the pool has ``count`` children and ``started`` RQ workers were listening

@@ -3,7 +3,9 @@
 SimpleWorker runs tasks in its own process, so the per-process cache of compiled jobs
 (worker.context) survives from one task to the next, and a SIGKILL takes the task with it.
 A Redis outage ends RQ's work loop (RQ quits on most connection errors); the process waits for
-Redis with backoff and starts a new one, and a pool starts again a process that died.
+Redis with backoff and starts a new one, and a pool starts again a process that died.  A worker
+started while Redis is down waits for it the same way before its first loop (RQ's worker names
+its connection on Redis as it is built).
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
+from typing import TypeVar
 
 from redis import Redis
 from redis.exceptions import RedisError
@@ -28,6 +32,7 @@ RETRY_MAX = 30.0
 POLL_SECONDS = 0.2
 STOPPED = (0, -signal.SIGTERM, -signal.SIGINT)  # exit statuses of a process asked to stop
 WORKER = [sys.executable, "-m", "worker"]  # one worker process, the pool's command
+T = TypeVar("T")
 
 
 class TaskWorker(SimpleWorker):
@@ -57,7 +62,7 @@ def run_worker(burst: bool = False) -> None:
     start_reaper(jobs, connection)
     queue = Queue(jobs.settings.queue, connection=connection)
     while True:
-        worker = TaskWorker([queue], connection=connection)
+        worker = when_redis_answers(lambda: TaskWorker([queue], connection=connection))
         try:
             worker.work(burst=burst, with_scheduler=False)
             if burst:
@@ -77,19 +82,24 @@ def leave(signum: int, _frame: object) -> None:
 
 
 def recover(worker: TaskWorker) -> None:
-    """Wait until Redis answers (backoff from RETRY_FIRST to RETRY_MAX seconds), then finish the
-    ended work loop's teardown, which RQ could not do without Redis (marks the RQ worker dead,
-    stops its pubsub thread)."""
+    """After RETRY_FIRST seconds, finish the ended work loop's teardown once Redis answers: RQ
+    could not do it without Redis (marks the RQ worker dead, stops its pubsub thread)."""
+    time.sleep(RETRY_FIRST)
+    when_redis_answers(worker.teardown)
+    log.warning("redis answers: restarting the RQ worker")
+
+
+def when_redis_answers(action: Callable[[], T]) -> T:
+    """The result of ``action``, called again while it fails for want of Redis (backoff from
+    RETRY_FIRST to RETRY_MAX seconds)."""
     delay = RETRY_FIRST
     while True:
-        time.sleep(delay)
         try:
-            worker.teardown()
-            log.warning("redis answers: restarting the RQ worker")
-            return
+            return action()
         except RedisError as err:
-            delay = min(2 * delay, RETRY_MAX)
             log.warning("redis unreachable (%s), retrying in %.0f s", err, delay)
+            time.sleep(delay)
+            delay = min(2 * delay, RETRY_MAX)
 
 
 class Child:
