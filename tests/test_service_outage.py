@@ -88,7 +88,6 @@ def test_workers_outlive_a_redis_outage(durable_redis, service_settings, fleet_f
     assert any(said[0] in log for log in logs), logs[0][-3000:]
 
 
-
 def test_a_worker_started_while_redis_is_down_waits_for_it(durable_redis, service_settings,
                                                            fleet_factory, tmp_path):
     settings = service_settings.model_copy(update={"redis_url": durable_redis.url})
@@ -108,6 +107,7 @@ def test_a_worker_started_while_redis_is_down_waits_for_it(durable_redis, servic
         assert box_set(all_boxes(client, job_id, limit=100)) == box_set(
             solved_records("arm2r", 0.1))
     assert worker.poll() is None, log.read_text()[-3000:]
+
 
 def settle(pool: subprocess.Popen, log: Path, count: int, started: int,
            timeout: float = 60.0) -> list[int]:
