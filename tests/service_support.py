@@ -78,6 +78,17 @@ def served(app) -> Iterator[str]:
         thread.join(10)
 
 
+
+def wait_for_log(path: Path, text: str, timeout: float = 60.0,
+                 proc: subprocess.Popen | None = None) -> str:
+    """The log's text once it contains ``text`` (failing at once if ``proc`` has exited)."""
+    deadline = time.monotonic() + timeout
+    while text not in (log := path.read_text() if path.exists() else ""):
+        assert proc is None or proc.poll() is None, f"the process exited:\n{log[-3000:]}"
+        assert time.monotonic() < deadline, f"no {text!r} in the log:\n{log[-3000:]}"
+        time.sleep(0.1)
+    return log
+
 def mechanism(name: str) -> dict:
     """A mechanism from examples/ or tests/data/ by file stem."""
     for folder in (ROOT / "examples", ROOT / "tests" / "data"):

@@ -6,7 +6,15 @@ from __future__ import annotations
 import json
 import time
 
-from service_support import all_boxes, box_set, mechanism, solved_records, submit, wait_until
+from service_support import (
+    all_boxes,
+    box_set,
+    mechanism,
+    solved_records,
+    submit,
+    wait_for_log,
+    wait_until,
+)
 
 from jobs.keys import JobKeys
 from jobs.versions import differences, versions
@@ -21,15 +29,6 @@ def test_versions_name_the_libraries_and_compare() -> None:
     assert all(isinstance(v, str) and v for v in found.values())
     assert differences(found) == {}
     assert differences({**found, "numpy": "0.0"}) == {"numpy": ("0.0", found["numpy"])}
-
-
-def wait_for_log(path, text: str, timeout: float = 60.0) -> str:
-    """The log's text once it contains ``text``."""
-    deadline = time.monotonic() + timeout
-    while text not in (log := path.read_text() if path.exists() else ""):
-        assert time.monotonic() < deadline, f"no {text!r} in the worker's log:\n{log}"
-        time.sleep(0.1)
-    return log
 
 
 def test_mismatched_worker_leaves_the_tasks_and_the_job_finishes_on_a_match(

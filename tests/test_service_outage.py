@@ -22,6 +22,7 @@ from service_support import (
     solved_records,
     start_redis,
     submit,
+    wait_for_log,
     wait_until,
 )
 
@@ -94,11 +95,7 @@ def test_a_worker_started_while_redis_is_down_waits_for_it(durable_redis, servic
     durable_redis.kill()
     (worker,) = fleet_factory(settings).start(1)
     log = tmp_path / "worker-0.log"
-    deadline = time.monotonic() + 60.0
-    while "worker.main redis unreachable" not in log.read_text():  # its RQ worker was refused
-        assert worker.poll() is None, log.read_text()[-3000:]
-        assert time.monotonic() < deadline, log.read_text()[-3000:]
-        time.sleep(0.1)
+    wait_for_log(log, "worker.main redis unreachable", proc=worker)  # its RQ worker was refused
     durable_redis.start()
     with TestClient(create_app(settings)) as client:
         job_id = submit(client, mechanism("arm2r"), sigma=0.1, classify=False)
