@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver.deadline import seconds_left
 from solver.paver import Limits
 
 
@@ -29,14 +30,14 @@ class Policy:
     fanout: int = 4
     slice_seconds: float = 5.0
 
-    def limits(self, first: bool, budget: int | None, seconds_left: float | None) -> Limits:
+    def limits(self, first: bool, budget: int | None, deadline: float | None) -> Limits:
         """The paver limits of one task run: the pre-pave (``first``) or a slice, within the
-        task's box budget and the run's ``seconds_left`` (None: no limit)."""
+        task's box budget and the run's ``deadline`` (``solver.deadline``; None: no limit),
+        which also stops the run inside a box."""
         boxes = _smaller(self.prepave_boxes, budget) if first else budget
-        seconds = self.prepave_seconds if first else self.slice_seconds
-        if seconds_left is not None:
-            seconds = max(0.0, min(seconds, seconds_left))
-        return Limits(max_boxes=boxes, max_seconds=seconds)
+        seconds = min(self.prepave_seconds if first else self.slice_seconds,
+                      seconds_left(deadline))
+        return Limits(max_boxes=boxes, max_seconds=seconds, deadline=deadline)
 
     def split(self, first: bool, frontier: np.ndarray,
               budget: int | None) -> list[tuple[np.ndarray, int | None]]:

@@ -26,7 +26,7 @@ from solver.io import records_from_boxes, result_document, sort_records
 from solver.model import Model, build_system, compile_mechanism, load_mechanism
 from solver.paver import Limits, solve_paver
 from solver.progress import Progress
-from solver.run import SPECS, SYSTEMS, classify_records, refine_record
+from solver.run import SPECS, SYSTEMS, classify_until
 from solver.system import ExpandedSystem
 
 _worker: dict = {}
@@ -105,17 +105,17 @@ def _pave_task(
     """Pave boxes of one system in this process, as the frontier policy limits the pre-pave
     (``first``) or a slice from when the task starts (a ``time.monotonic()`` deadline, which
     is system-wide); solution boxes, open frontier, stats."""
-    left = None if deadline is None else deadline - time.monotonic()
-    result = _worker["pavers"][source].run(sigma, boxes, DEFAULT.limits(first, budget, left))
+    result = _worker["pavers"][source].run(sigma, boxes, DEFAULT.limits(first, budget, deadline))
     return result.solutions, result.frontier, result.stats.as_dict()
 
 
-def _classify_task(records: list[dict], refine_floor: float | None) -> list[dict]:
-    """Classify records in this process (refining ambiguous boxes down to ``refine_floor``)."""
-    classifier, model = _worker["classifier"], _worker["model"]
-    if refine_floor is None:
-        return classify_records(classifier, model, records)
-    return [leaf for r in records for leaf in refine_record(classifier, model, r, refine_floor)]
+def _classify_task(records: list[dict], refine_floor: float | None,
+                   deadline: float | None) -> tuple[list[dict], list[dict]]:
+    """Classify records in this process (refining ambiguous boxes down to ``refine_floor``)
+    until ``deadline``: the classified records and those left unclassified."""
+    leaves, done = classify_until(_worker["classifier"], _worker["model"], records,
+                                  refine_floor, deadline)
+    return leaves, records[done:]
 
 
 class _InlineExecutor(Executor):
@@ -229,25 +229,28 @@ def _classify_records(
     show_progress: bool,
     deadline: float | None = None,
 ) -> tuple[list[dict], dict]:
-    """Classify records in chunks spread over the executor's processes; chunks not started by
-    ``deadline`` (a ``time.monotonic()`` value) are left unclassified."""
+    """Classify records in chunks spread over the executor's processes; records not classified
+    by ``deadline`` (a ``time.monotonic()`` value) are left unclassified."""
     started = time.monotonic()
     progress = Progress("classify", show_progress)
     size = max(1, min(32, math.ceil(len(records) / (8 * processes))))
     chunks = iter([records[k : k + size] for k in range(0, len(records), size)])
     running: deque[Future] = deque()
     classified: list[dict] = []
+    unclassified: list[dict] = []
     while True:
         while len(running) < 2 * processes and (deadline is None or time.monotonic() < deadline):
             chunk = next(chunks, None)
             if chunk is None:
                 break
-            running.append(executor.submit(_classify_task, chunk, refine_floor))
+            running.append(executor.submit(_classify_task, chunk, refine_floor, deadline))
         if not running:
             break
-        classified += running.popleft().result()
+        leaves, left = running.popleft().result()
+        classified += leaves
+        unclassified += left
         progress.update(min(len(classified), len(records)), len(records))
-    unclassified = [record for chunk in chunks for record in chunk]
+    unclassified += [record for chunk in chunks for record in chunk]
     stats = _sum_stats(r["stats"] for r in classified)
     stats["unclassified_boxes"] = len(unclassified)
     stats["cpu_seconds"] = stats.pop("seconds", 0.0)

@@ -9,7 +9,11 @@ with a found point implies its property).  Outcomes (docs/theory.md §4, §6):
   solution anywhere in the box, interval propagation emptying the box, or a paver run that
   finished with no solution and no open box;
 * ``NE`` from Newton landing in the box, from a paver solution box, or from a paver run stopped
-  by its limits (unknown counts as non-empty).
+  by its box limit (unknown counts as non-empty).
+
+A classification given a deadline (``solver.deadline``) raises ``DeadlineError`` once it has
+passed, inside a test's paver run too: a box is classified in full or not at all, so its
+result never depends on the time it was given.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import numpy as np
 
 from solver.certificates import box_margins, certified_empty
 from solver.classes import CLASSES, Class, classes_for
+from solver.deadline import DeadlineError, check
 from solver.model import CONFIG, build_system
 from solver.paver import Limits, Paver
 from solver.system import ExpandedSystem
@@ -135,9 +140,11 @@ class Classifier:
         """Decide one test on one box (see :meth:`run_tests`)."""
         return self.run_tests(test, [region])[0]
 
-    def run_tests(self, test: str, regions: list[Region]) -> list[Outcome]:
+    def run_tests(self, test: str, regions: list[Region],
+                  deadline: float | None = None) -> list[Outcome]:
         """Decide one test on several boxes: Weyl certificates, interval propagation (one call
-        for all of them; a box's result does not depend on the others), Newton, the paver."""
+        for all of them; a box's result does not depend on the others), Newton, the paver;
+        ``DeadlineError`` once ``deadline`` has passed."""
         outcomes: list[Outcome | None] = [
             Outcome("E", "weyl") if certified_empty(spec(test).kernels, r.margins) else None
             for r in regions
@@ -150,19 +157,24 @@ class Classifier:
             lo, hi, empty = paver.propagate(boxes[:, 0], boxes[:, 1])
             for t, k in enumerate(undecided):
                 outcomes[k] = (Outcome("E", "propagation") if empty[t] else
-                               self._search(test, regions[k], boxes[t], np.stack([lo[t], hi[t]])))
+                               self._search(test, regions[k], boxes[t], np.stack([lo[t], hi[t]]),
+                                            deadline))
         return outcomes
 
-    def _search(self, test: str, region: Region, box: np.ndarray, contracted: np.ndarray
-                ) -> Outcome:
+    def _search(self, test: str, region: Region, box: np.ndarray, contracted: np.ndarray,
+                deadline: float | None) -> Outcome:
         """Decide a test that no certificate decided: Newton from the box centre, then a
         stop-at-first-solution paver run from the contracted box."""
+        check(deadline)
         system = self.system(test)
         x = find_point(self.model, system, spec(test), box, [region.start(0)])
         if x is not None:
             return Outcome("NE", "newton", x)
-        limits = Limits(first_solution=True, max_boxes=self.max_boxes_per_test)
+        limits = Limits(first_solution=True, max_boxes=self.max_boxes_per_test,
+                        deadline=deadline)
         result = self.paver(test).run(self.sigma, boxes=contracted[None], limits=limits)
+        if result.timed_out:
+            raise DeadlineError
         if len(result.solutions):
             start = result.solutions[0].mean(axis=0)
             return Outcome("NE", "paver", polish(system, box, start))
@@ -174,17 +186,20 @@ class Classifier:
         """Classify the configurations in the box ``[q_lo, q_hi]`` of model coordinates."""
         return self.classify_many([(q_lo, q_hi)])[0]
 
-    def classify_many(self, boxes: list[tuple[np.ndarray, np.ndarray]]) -> list[BoxClass]:
+    def classify_many(self, boxes: list[tuple[np.ndarray, np.ndarray]],
+                      deadline: float | None = None) -> list[BoxClass]:
         """Classify several boxes, each test run on all the boxes that need it at once; every
-        box gets the classification it gets alone (``stats["seconds"]`` is its share)."""
+        box gets the classification it gets alone (``stats["seconds"]`` is its share);
+        ``DeadlineError`` once ``deadline`` has passed."""
+        check(deadline)
         t0 = time.perf_counter()
         regions = [self.region(q_lo, q_hi) for q_lo, q_hi in boxes]
         for test in self.schedule:
             due = [r for r in regions if self._due(test, r)]
-            for region, outcome in zip(due, self.run_tests(test, due), strict=True):
+            for region, outcome in zip(due, self.run_tests(test, due, deadline), strict=True):
                 self._apply(test, region, outcome)
         for region in regions:
-            self._search_witnesses(region)
+            self._search_witnesses(region, deadline)
         seconds = (time.perf_counter() - t0) / max(len(regions), 1)
         return [self._result(region, seconds) for region in regions]
 
@@ -213,7 +228,7 @@ class Classifier:
             if outcome.x is not None:
                 self._record(outcome.x, region)
 
-    def _search_witnesses(self, region: Region) -> None:
+    def _search_witnesses(self, region: Region, deadline: float | None) -> None:
         """Search a witness for every candidate not yet seen, one class-specific test each."""
         searched: set[str] = set()
         for cls in [c for c in self.initial if c in region.candidates]:
@@ -222,7 +237,7 @@ class Classifier:
                 continue
             searched.add(test)
             fresh = range(1 if test in region.from_centre else 0, WITNESS_STARTS)
-            self._search_witness(cls, test, fresh, region)
+            self._search_witness(cls, test, fresh, region, deadline)
 
     def _result(self, region: Region, seconds: float) -> BoxClass:
         """The classification of a box once every test and witness search is done."""
@@ -247,12 +262,14 @@ class Classifier:
         if inside and cls and record["residual"] < RESIDUAL_TOL and clear_ranks(record):
             region.seen.setdefault(cls, record)
 
-    def _search_witness(self, cls: Class, test: str, starts: range, region: Region) -> None:
+    def _search_witness(self, cls: Class, test: str, starts: range, region: Region,
+                        deadline: float | None) -> None:
         """Newton on the class-specific test from the region's starts until a point of ``cls``
         turns up; every point found is recorded with its own class."""
         system = self.system(test)
         box = system.box_from_q(region.q_lo, region.q_hi)
         for k in starts:
+            check(deadline)
             x = find_point(self.model, system, spec(test), box, [region.start(k)])
             if x is not None:
                 self._record(x, region)
@@ -260,17 +277,19 @@ class Classifier:
                     return
 
     def refine(
-        self, q_lo: np.ndarray, q_hi: np.ndarray, floor: float
+        self, q_lo: np.ndarray, q_hi: np.ndarray, floor: float, deadline: float | None = None
     ) -> list[tuple[np.ndarray, np.ndarray, BoxClass]]:
-        """Classify a box, bisecting ambiguous ones (several candidates) down to width ``floor``.
+        """Classify a box, bisecting ambiguous ones (several candidates) down to width ``floor``;
+        ``DeadlineError`` once ``deadline`` has passed.
 
         A half left with no candidate has been shown free of singular configurations (T7 and
         T8 empty, or every class removed by complete tests) and is dropped.
         """
         q_lo, q_hi = np.asarray(q_lo, float), np.asarray(q_hi, float)
-        return self._refine(q_lo, q_hi, self.classify(q_lo, q_hi), floor)
+        first = self.classify_many([(q_lo, q_hi)], deadline)[0]
+        return self._refine(q_lo, q_hi, first, floor, deadline)
 
-    def _refine(self, q_lo, q_hi, result: BoxClass, floor: float) -> list:
+    def _refine(self, q_lo, q_hi, result: BoxClass, floor: float, deadline: float | None) -> list:
         """Leaves of the refinement of a classified box."""
         widths = q_hi - q_lo
         if len(result.candidates) <= 1 or widths.max() <= floor:
@@ -281,7 +300,7 @@ class Classifier:
         left_hi[j] = right_lo[j] = mid
         leaves = []
         halves = ((q_lo, left_hi), (right_lo, q_hi))
-        for (lo, hi), half in zip(halves, self.classify_many(halves), strict=True):
+        for (lo, hi), half in zip(halves, self.classify_many(halves, deadline), strict=True):
             if half.candidates:
-                leaves += self._refine(lo, hi, half, floor)
+                leaves += self._refine(lo, hi, half, floor, deadline)
         return leaves

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from solver.contractors import KernelContractor, Linearization, LPShrink, Propagation
+from solver.deadline import DeadlineError, check
 from solver.smear import largest_smear, widest
 from solver.system import ExpandedSystem
 
@@ -30,11 +31,14 @@ SPLIT_WIDTH = 0.4
 
 @dataclass(frozen=True)
 class Limits:
-    """When a run stops early: processed boxes, wall seconds, or the first solution box."""
+    """When a run stops early: processed boxes, wall seconds (checked before each box), the
+    first solution box, or a ``deadline`` (``solver.deadline``: a ``time.monotonic()`` value,
+    checked inside a box's LP shrink too)."""
 
     max_boxes: int | None = None
     max_seconds: float | None = None
     first_solution: bool = False
+    deadline: float | None = None
 
 
 @dataclass
@@ -59,11 +63,13 @@ class PaveStats:
 
 @dataclass
 class PaveResult:
-    """Solution boxes, the open frontier left by a limit, and counters."""
+    """Solution boxes, the open frontier left by a limit, counters, and whether the run's
+    deadline stopped it."""
 
     solutions: np.ndarray
     frontier: np.ndarray
     stats: PaveStats = field(default_factory=PaveStats)
+    timed_out: bool = False
 
     @property
     def complete(self) -> bool:
@@ -147,8 +153,10 @@ class Paver:
             solved[small] = self.linearize.holds_solution(lo[small], hi[small])
         return solved
 
-    def _contract_lp(self, lo: np.ndarray, hi: np.ndarray, sigma: float, stats: PaveStats):
-        """LP-shrink a box (then the cheap contractors) until it stalls; ``None`` if empty.
+    def _contract_lp(self, lo: np.ndarray, hi: np.ndarray, sigma: float, stats: PaveStats,
+                     deadline: float | None = None):
+        """LP-shrink a box (then the cheap contractors) until it stalls; ``None`` if empty,
+        ``DeadlineError`` once ``deadline`` has passed.
 
         Below ``lp_factor * sigma`` a box gets one LP pair, on its widest variable: that is the
         LP's feasibility test (most small boxes it empties, it empties there) at a fraction of a
@@ -166,15 +174,17 @@ class Paver:
             small = not split and size < self.full_lp_width(sigma)
             narrow = not split and not small and size < NARROW_FACTOR * sigma
             before = self._lp_counts()
-            if split:
-                shrunk = self._split_shrink(lo, hi, 0.5 * sigma)
-            else:
-                shrunk = self.lp.shrink(lo, hi, min_width=sigma if narrow else 0.5 * sigma,
-                                        max_vars=1 if small else None)
-            after = self._lp_counts()
-            stats.lps += after[0] - before[0]
-            stats.lp_seconds += after[1] - before[1]
-            stats.lp_uncertified += after[2] - before[2]
+            try:
+                if split:
+                    shrunk = self._split_shrink(lo, hi, 0.5 * sigma, deadline)
+                else:
+                    shrunk = self.lp.shrink(lo, hi, min_width=sigma if narrow else 0.5 * sigma,
+                                            max_vars=1 if small else None, deadline=deadline)
+            finally:
+                counts = self._lp_counts()
+                stats.lps += counts[0] - before[0]
+                stats.lp_seconds += counts[1] - before[1]
+                stats.lp_uncertified += counts[2] - before[2]
             if shrunk is None:
                 stats.empty_by_lp += 1
                 return None
@@ -192,19 +202,20 @@ class Paver:
         return (sum(s.lps for s in shrinks), sum(s.seconds for s in shrinks),
                 sum(s.uncertified for s in shrinks))
 
-    def _split_shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float):
+    def _split_shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float,
+                      deadline: float | None = None):
         """Shrink the model coordinates over the LP of the system's model part (half the
         columns, under half the rows) and then only the kernel vectors over the system's own LP;
         ``None`` if either proves the box empty.  On wide boxes the kernel rows add little to
         the bounds of q (they bound it only near the singular set), and the kernel vectors'
         bounds, which they do give, are what the box's children build their relaxations on."""
         cols = self.model_columns
-        part = self.model_lp.shrink(lo[cols], hi[cols], min_width=min_width)
+        part = self.model_lp.shrink(lo[cols], hi[cols], min_width=min_width, deadline=deadline)
         if part is None:
             return None
         lo, hi = lo.copy(), hi.copy()
         lo[cols], hi[cols] = part
-        return self.lp.shrink(lo, hi, min_width=min_width, variables=self.xi)
+        return self.lp.shrink(lo, hi, min_width=min_width, variables=self.xi, deadline=deadline)
 
     def split_variable(self, box: np.ndarray) -> int:
         """The variable a box is bisected on: on a kernel system, a box at least
@@ -221,33 +232,40 @@ class Paver:
 
     def run(self, sigma: float, boxes: np.ndarray | None = None,
             limits: Limits = Limits()) -> PaveResult:
-        """Pave ``boxes`` (default: the initial box) down to solution boxes narrower than sigma."""
+        """Pave ``boxes`` (default: the initial box) down to solution boxes narrower than sigma.
+
+        ``limits.max_seconds`` is checked before each box, ``limits.deadline`` inside a box's
+        LP shrink too: a box whose shrink the deadline stops goes back on the frontier as it
+        was before its batch was contracted, so what a run returns depends on which box it
+        stopped before, never on how far into a box it got.  (A slice of a run is bounded by
+        ``max_seconds``, not by a deadline: a box that takes longer than a slice then still
+        gets done, where a deadline would stop it in every slice.)"""
         t0 = time.perf_counter()
+        deadline = limits.deadline
         stats = PaveStats()
         stack = list(self.system.initial_box[None] if boxes is None else np.asarray(boxes, float))
         stack.reverse()
         solutions: list[np.ndarray] = []
-        stop = False
-        while stack and not stop:
+        cut = timed_out = False
+        while stack and not cut:
             batch = [stack.pop() for _ in range(min(BATCH, len(stack)))]
             lo, hi, empty, certified = self._cheap(np.stack([b[0] for b in batch]),
                                                    np.stack([b[1] for b in batch]), sigma)
             solved = self._holds_solution(lo, hi, empty, sigma)
             children: list[np.ndarray] = []
+            done = len(batch)
             for t in range(len(batch)):
-                if _limit_reached(limits, stats, t0, solutions):
-                    children.extend(batch[t:])
-                    stop = True
+                try:
+                    if _limit_reached(limits, stats, t0, solutions):
+                        done = t
+                        break
+                    check(deadline)
+                    box = self._box_outcome(lo[t], hi[t], empty[t], certified[t], solved[t],
+                                            sigma, stats, deadline)
+                except DeadlineError:
+                    done, timed_out = t, True
                     break
                 stats.boxes_processed += 1
-                if certified[t]:
-                    stats.empty_by_weyl += 1
-                    continue
-                if empty[t]:
-                    stats.empty_by_propagation += 1
-                    continue
-                box = (lo[t], hi[t]) if solved[t] else self._contract_lp(lo[t], hi[t], sigma,
-                                                                          stats)
                 if box is None:
                     continue
                 if float(self.sizes(*box)) < sigma:
@@ -256,7 +274,8 @@ class Paver:
                 stats.splits += 1
                 box = np.stack(box)
                 children.extend(bisect(box, self.split_variable(box)))
-            stack.extend(reversed(children))
+            stack.extend(reversed(children + batch[done:]))
+            cut = done < len(batch)
         stats.solutions = len(solutions)
         stats.seconds = time.perf_counter() - t0
         n_x = self.system.n_x
@@ -264,11 +283,26 @@ class Paver:
             solutions=np.array(solutions).reshape(-1, 2, n_x),
             frontier=np.array(stack[::-1]).reshape(-1, 2, n_x),
             stats=stats,
+            timed_out=timed_out,
         )
+
+    def _box_outcome(self, lo: np.ndarray, hi: np.ndarray, empty: bool, certified: bool,
+                     solved: bool, sigma: float, stats: PaveStats, deadline: float | None):
+        """A box of a contracted batch after its LP shrink: ``(lo, hi)``, or ``None`` if it
+        was proven empty (counted in ``stats`` by the contractor that emptied it)."""
+        if certified:
+            stats.empty_by_weyl += 1
+            return None
+        if empty:
+            stats.empty_by_propagation += 1
+            return None
+        if solved:
+            return lo, hi
+        return self._contract_lp(lo, hi, sigma, stats, deadline)
 
 
 def _limit_reached(limits: Limits, stats: PaveStats, t0: float, solutions: list) -> bool:
-    """Whether a limit stops the run before the next box."""
+    """Whether a box, time or solution limit stops the run before the next box."""
     if limits.first_solution and solutions:
         return True
     if limits.max_boxes is not None and stats.boxes_processed >= limits.max_boxes:

@@ -3,7 +3,10 @@ name, and solution-box records with their classification."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from solver.classify import BoxClass, Classifier
+from solver.deadline import DeadlineError
 from solver.io import coordinate_ranges, q_bounds
 from solver.model import (
     CONFIG,
@@ -15,6 +18,7 @@ from solver.model import (
     load_mechanism,
 )
 
+CLASSIFY_BATCH = 16  # records classified between two stop checks (without a refine floor)
 SPECS = {"config": CONFIG, "forward": FORWARD, "inverse": INVERSE}
 SYSTEMS = {
     "config": ("config",),
@@ -33,20 +37,45 @@ def checked_model(mechanism: dict, system: str) -> Model:
     return model
 
 
-def classify_records(classifier: Classifier, model: Model, records: list[dict]) -> list[dict]:
+def classify_records(classifier: Classifier, model: Model, records: list[dict],
+                     deadline: float | None = None) -> list[dict]:
     """The records with the classifications of their boxes: tests, candidates, confirmed,
-    witnesses (classified together, each exactly as it would be alone)."""
-    results = classifier.classify_many([q_bounds(model, r) for r in records])
+    witnesses (classified together, each exactly as it would be alone); ``DeadlineError``
+    once ``deadline`` (``solver.deadline``) has passed."""
+    results = classifier.classify_many([q_bounds(model, r) for r in records], deadline)
     return [_classified(r, c) for r, c in zip(records, results, strict=True)]
 
 
-def refine_record(classifier: Classifier, model: Model, record: dict, floor: float) -> list[dict]:
-    """Classified records of the box, ambiguous parts bisected down to width ``floor``."""
-    leaves = classifier.refine(*q_bounds(model, record), floor)
+def refine_record(classifier: Classifier, model: Model, record: dict, floor: float,
+                  deadline: float | None = None) -> list[dict]:
+    """Classified records of the box, ambiguous parts bisected down to width ``floor``;
+    ``DeadlineError`` once ``deadline`` has passed."""
+    leaves = classifier.refine(*q_bounds(model, record), floor, deadline)
     return [
         _classified({**record, **coordinate_ranges(model, q_lo, q_hi)}, result)
         for q_lo, q_hi, result in leaves
     ]
+
+
+def classify_until(classifier: Classifier, model: Model, records: list[dict],
+                   floor: float | None = None, deadline: float | None = None,
+                   stop: Callable[[], bool] | None = None) -> tuple[list[dict], int]:
+    """Records classified as by ``singmap classify [--refine-floor F]``, ``CLASSIFY_BATCH`` at
+    a time (one at a time with a floor), until ``stop()`` or ``deadline``: the classified
+    records and how many of ``records`` they cover (the batch the deadline stopped is not)."""
+    step = CLASSIFY_BATCH if floor is None else 1
+    leaves: list[dict] = []
+    for k in range(0, len(records), step):
+        if stop is not None and stop():
+            return leaves, k
+        try:
+            if floor is None:
+                leaves += classify_records(classifier, model, records[k:k + step], deadline)
+            else:
+                leaves += refine_record(classifier, model, records[k], floor, deadline)
+        except DeadlineError:
+            return leaves, k
+    return leaves, len(records)
 
 
 def _classified(record: dict, result: BoxClass) -> dict:

@@ -11,9 +11,10 @@ from service_support import mechanism, submit
 from jobs import pipeline
 from jobs.keys import JobKeys
 from jobs.schema import Outcome
+from solver.run import CLASSIFY_BATCH, classify_until
 from worker.context import build_context
 from worker.lease import Lease
-from worker.solve import CLASSIFY_BATCH, classified, stop_check
+from worker.solve import stop_check
 
 
 @pytest.fixture(scope="module")
@@ -36,13 +37,15 @@ def stop_after(checks: int):
     return stop
 
 
-@pytest.mark.parametrize(("floor", "covered"), [(None, CLASSIFY_BATCH), ("0.01", 1)])
+@pytest.mark.parametrize(("floor", "covered"), [(None, CLASSIFY_BATCH), (0.01, 1)])
 def test_classification_stops_at_the_next_box(arm2r, floor, covered):
     context, records = arm2r
-    leaves, done = classified(context, records, floor, stop_after(1))
+    leaves, done = classify_until(context.classifier, context.model, records, floor,
+                                  stop=stop_after(1))
     assert done == covered and len(leaves) >= covered
     assert all("confirmed" in leaf for leaf in leaves)
-    _, done = classified(context, records[:3], floor, stop_after(10))
+    _, done = classify_until(context.classifier, context.model, records[:3], floor,
+                             stop=stop_after(10))
     assert done == 3
 
 

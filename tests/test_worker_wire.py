@@ -4,6 +4,7 @@ box, in the CLI's order and with the CLI's summary."""
 from __future__ import annotations
 
 import json
+import time
 from collections import Counter
 from types import SimpleNamespace
 
@@ -123,6 +124,9 @@ def test_a_prepave_deals_into_initial_tasks_and_a_slice_into_fanout():
     assert [s for _, s in policy.split(True, frontier, 7)] == [2, 2, 1, 1, 1]
     assert [len(p) for p, _ in policy.split(False, frontier, None)] == [6, 6]
     assert policy.limits(True, 100, None) == Limits(max_boxes=8, max_seconds=1.0)
-    assert policy.limits(True, 3, 0.5) == Limits(max_boxes=3, max_seconds=0.5)
-    assert policy.limits(False, 50, -1.0) == Limits(max_boxes=50, max_seconds=0.0)
+    soon = time.monotonic() + 0.5
+    short = policy.limits(True, 3, soon)
+    assert short.max_boxes == 3 and 0.0 < short.max_seconds <= 0.5 and short.deadline == soon
+    past = time.monotonic() - 1.0
+    assert policy.limits(False, 50, past) == Limits(max_boxes=50, max_seconds=0.0, deadline=past)
     assert policy.limits(False, None, None) == Limits(max_boxes=None, max_seconds=3.0)

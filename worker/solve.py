@@ -13,12 +13,11 @@ from jobs.records import stored
 from jobs.schema import Outcome, Task
 from jobs.split import child_tasks
 from jobs.wire import decode_boxes
+from solver.deadline import after
 from solver.io import records_from_boxes
-from solver.run import classify_records, refine_record
+from solver.run import classify_until
 from worker.context import JobContext
 from worker.lease import Lease
-
-CLASSIFY_BATCH = 16  # records classified between two stop checks (without a refine floor)
 
 
 def seconds_left(job: dict[str, str]) -> float:
@@ -43,7 +42,8 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
     n_x, budget = paver.system.n_x, int(task["budget"])
     boxes = paver.system.initial_box[None] if first else decode_boxes(task["boxes"], n_x)
     policy = settings.policy()
-    result = paver.run(context.sigma, boxes, policy.limits(first, budget, seconds_left(job)))
+    deadline = after(seconds_left(job))
+    result = paver.run(context.sigma, boxes, policy.limits(first, budget, deadline))
     solved = decode_boxes(task["solutions"], n_x)
     solutions = np.concatenate([solved, result.solutions])
     own = solutions[: 0 if first else settings.classify_boxes] if context.classify else solutions
@@ -54,8 +54,10 @@ def execute(context: JobContext, job: dict[str, str], task_id: str, task: dict[s
     done = len(records)
     if context.classify and records:
         lease.set_phase("classifying")
-        records, done = classified(context, records, job.get("refine_floor"),
-                                   stop_check(lease, job))
+        floor = job.get("refine_floor")
+        records, done = classify_until(context.classifier, context.model, records,
+                                       None if floor is None else float(floor),
+                                       deadline, stop_check(lease, job))
     return Outcome(
         records=[stored(context.model, r) for r in records],
         children=children,
@@ -72,21 +74,3 @@ def stop_check(lease: Lease, job: dict[str, str]) -> Callable[[], bool]:
     deadline = float(job["deadline"])
     return lambda: (lease.lost or time.time() >= deadline
                     or lease.store.status(lease.job_id) != "running")
-
-
-def classified(context: JobContext, records: list[dict], refine_floor: str | None,
-               stop: Callable[[], bool]) -> tuple[list[dict], int]:
-    """Records classified as by ``singmap classify [--refine-floor F]`` (jobs.pipeline),
-    ``CLASSIFY_BATCH`` at a time (one at a time with a floor) until ``stop()``; the classified
-    records and how many of ``records`` they cover."""
-    floor = None if refine_floor is None else float(refine_floor)
-    step = CLASSIFY_BATCH if floor is None else 1
-    leaves: list[dict] = []
-    for k in range(0, len(records), step):
-        if stop():
-            return leaves, k
-        if floor is None:
-            leaves += classify_records(context.classifier, context.model, records[k:k + step])
-        else:
-            leaves += refine_record(context.classifier, context.model, records[k], floor)
-    return leaves, len(records)

@@ -21,6 +21,12 @@ Rigour (nothing here trusts either solver's tolerances):
 * "infeasible" is accepted only when a Farkas ray, checked the same way (the bound of ``min 0``
   above zero), proves it; a simplex ray that does not is handed to HiGHS, and a HiGHS
   "infeasible" without a proving ray keeps the box (``uncertified`` counts it).
+
+A shrink given a deadline (``solver.deadline``) checks it before each pass of the compiled loop
+and gives every HiGHS solve what is left of it as HiGHS's time limit; it raises
+``DeadlineError`` once the deadline has passed.  The compiled loop hands back to Python at
+each fallback, and in one pass it solves at most two LPs per variable of
+``simplex.MAX_ITERATIONS`` iterations each: that much compiled work bounds a shrink's overrun.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ import numba
 import numpy as np
 
 from solver.contractors import simplex
+from solver.deadline import DeadlineError, check, seconds_left
 from solver.interval import TINY, gamma, pred, succ
 from solver.system import ExpandedSystem
 
@@ -140,10 +147,11 @@ class LPShrink:
         """The box's LP rows in CSR form with their bounds, as the compiled code takes them."""
         return self.start, self.end, self.index, self.value, self.row_lo, self.row_hi
 
-    def _solve_highs(self, col: int, sense: float) -> str:
-        """Optimise ``sense * x_col`` over the box's LP (bounds as shrunk so far) with HiGHS;
-        return the model status ("optimal", "infeasible", "uncertified" or "unknown").  Its
-        point and row duals go to ``x`` and ``y``."""
+    def _solve_highs(self, col: int, sense: float, deadline: float | None = None) -> str:
+        """Optimise ``sense * x_col`` over the box's LP (bounds as shrunk so far) with HiGHS
+        within what is left of ``deadline``; return the model status ("optimal",
+        "infeasible", "uncertified" or "unknown").  Its point and row duals go to ``x`` and
+        ``y``."""
         lo, hi = self.box
         s, h = self.system, self.h
         self.cost[:] = 0.0
@@ -153,10 +161,11 @@ class LPShrink:
                              self.integrality)
         if status == highspy.HighsStatus.kError:
             raise RuntimeError(f"HiGHS refused the LP of a box: {status}")
+        # HiGHS holds its time limit against the run time of all the instance's solves.
+        h.setOptionValue("time_limit", h.getRunTime() + seconds_left(deadline))
         t0 = time.perf_counter()
-        h.run()
+        self._run_highs()
         self.seconds += time.perf_counter() - t0
-        self.lps += 1
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kOptimal:
             solution = h.getSolution()
@@ -191,15 +200,25 @@ class LPShrink:
         if not has_ray:
             h.setOptionValue("simplex_strategy", DUAL_SIMPLEX)
             h.clearSolver()
-            h.run()
-            self.lps += 1
-            _, has_ray, ray = h.getDualRay()
-            h.setOptionValue("simplex_strategy", PRIMAL_SIMPLEX)
+            try:
+                self._run_highs()
+                _, has_ray, ray = h.getDualRay()  # before the option changes: that drops it
+            finally:
+                h.setOptionValue("simplex_strategy", PRIMAL_SIMPLEX)
         return has_ray and self._ray_proves_empty(np.asarray(ray, dtype=float))
 
+    def _run_highs(self) -> None:
+        """One HiGHS solve of the model passed; ``DeadlineError`` if its time limit stopped it."""
+        self.h.run()
+        self.lps += 1
+        if self.h.getModelStatus() == highspy.HighsModelStatus.kTimeLimit:
+            raise DeadlineError
+
     def shrink(self, lo: np.ndarray, hi: np.ndarray, min_width: float = 0.0,
-               max_vars: int | None = None, variables: np.ndarray | None = None):
-        """Return the shrunk ``(lo, hi)`` of a box, or ``None`` if the relaxation is proven empty.
+               max_vars: int | None = None, variables: np.ndarray | None = None,
+               deadline: float | None = None):
+        """Return the shrunk ``(lo, hi)`` of a box, or ``None`` if the relaxation is proven empty;
+        ``DeadlineError`` once ``deadline`` (``solver.deadline``) has passed.
 
         The widest ``max_vars`` of the y variables ``variables`` (all by default) are
         optimised, none narrower than ``min_width``.  A bound that an earlier LP's optimal point
@@ -216,6 +235,7 @@ class LPShrink:
         order = pool[np.argsort(lo[pool] - hi[pool], kind="stable")][:max_vars]
         t = 0
         while True:
+            check(deadline)
             t0 = time.perf_counter()
             outcome, t, lps = _shrink_box(order, t, lo, hi, done_lo, done_hi, *self._rows(),
                                           self.columns, self.norms, self.hint, self.start_basis,
@@ -227,15 +247,17 @@ class LPShrink:
                 return None
             if outcome == DONE:
                 return lo, hi
-            if not self._fall_back(int(order[t // 2]), 1.0 - 2.0 * (t % 2), done_lo, done_hi):
+            if not self._fall_back(int(order[t // 2]), 1.0 - 2.0 * (t % 2), done_lo, done_hi,
+                                   deadline):
                 return None
             t += 1
 
-    def _fall_back(self, j: int, sense: float, done_lo: np.ndarray, done_hi: np.ndarray) -> bool:
+    def _fall_back(self, j: int, sense: float, done_lo: np.ndarray, done_hi: np.ndarray,
+                   deadline: float | None) -> bool:
         """Solve the LP the compiled simplex failed on with HiGHS and use its optimum like the
         simplex's; False if the box is proven empty."""
         self.fallbacks += 1
-        status = self._solve_highs(j, sense)
+        status = self._solve_highs(j, sense, deadline)
         if status == "infeasible":
             return False
         if status == "uncertified":
