@@ -241,7 +241,6 @@ class Paver:
         ``max_seconds``, not by a deadline: a box that takes longer than a slice then still
         gets done, where a deadline would stop it in every slice.)"""
         t0 = time.perf_counter()
-        deadline = limits.deadline
         stats = PaveStats()
         stack = list(self.system.initial_box[None] if boxes is None else np.asarray(boxes, float))
         stack.reverse()
@@ -255,13 +254,13 @@ class Paver:
             children: list[np.ndarray] = []
             done = len(batch)
             for t in range(len(batch)):
+                if _limit_reached(limits, stats, t0, solutions):
+                    done = t
+                    break
                 try:
-                    if _limit_reached(limits, stats, t0, solutions):
-                        done = t
-                        break
-                    check(deadline)
+                    check(limits.deadline)
                     box = self._box_outcome(lo[t], hi[t], empty[t], certified[t], solved[t],
-                                            sigma, stats, deadline)
+                                            sigma, stats, limits.deadline)
                 except DeadlineError:
                     done, timed_out = t, True
                     break

@@ -34,7 +34,8 @@ def gough_stewart():
 
 
 def base_and_platform() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The section's anchors and rotation, read back from its description's geometry."""
+    """The section's anchors and fixed orientation, the geometry its equations were written
+    from (base radius 1, platform radius 0.55)."""
     base = np.array([0.0, 0.3, 2.094, 2.394, 4.189, 4.489])
     plat = np.array([-0.35, 0.35, 1.744, 2.444, 3.839, 4.539])
     a = np.stack([np.cos(base), np.sin(base), np.zeros(6)], axis=1)
