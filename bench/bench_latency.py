@@ -8,7 +8,7 @@ Starts a private stack (bench/stack.py: redis-server, ``serve --workers A`` (def
 the API here), submits ``--jobs`` copies of the mechanism at once (one connection each) while
 ``--pollers`` clients (default 4) poll ``GET /v1/jobs/{id}`` of a job submitted before the
 burst, back to back, until the last POST has answered. Every job is then cancelled and removed
-(DELETE twice). Goals (issue 15): POST p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per
+(DELETE twice). Goals: POST p99 < 100 ms, GET p99 < 50 ms. Prints a Markdown row per
 burst (with the CPU milliseconds the burst cost this client, the API's processes and Redis,
 which share the machine's cores, and how many of its POSTs each API process answered, from the
 request log) and the medians.

@@ -1,4 +1,4 @@
-"""Benchmark the paver on the issue's jobs; prints one markdown row per job (median of runs).
+"""Benchmark the paver on the reference jobs; prints one markdown row per job (median of runs).
 
     python bench/bench_paver.py [--runs 3] [--jobs viviani-0.05,forward-0.1,...]
 

@@ -4,7 +4,7 @@ N API processes each listening on a socket of its own on the same port.
 The N sockets share the port with SO_REUSEPORT, and the kernel deals each new connection to one
 of them by a hash of its addresses, so a burst of connections is shared about evenly; behind
 one shared socket, the process that woke first accepted every connection waiting
-(docs/benchmarks.md, tenth session). ``python -m singmap.serving HOST PORT`` is one such
+(docs/benchmarks.md, latency under a burst). ``python -m singmap.serving HOST PORT`` is one such
 process.
 """
 
@@ -40,8 +40,8 @@ def run_server(sock: socket.socket) -> int:
     """Serve the API on a listening socket until SIGTERM or SIGINT; 0, or STARTUP_FAILURE when
     it did not start. uvicorn's default loop and http ("auto") are uvloop and httptools,
     installed with singmap: about a quarter less CPU per request than asyncio and h11
-    (docs/benchmarks.md, tenth session); service.access.RequestLog writes the one line per
-    request, so no uvicorn access log."""
+    (docs/benchmarks.md, the API's CPU per request); service.access.RequestLog writes the one
+    line per request, so no uvicorn access log."""
     import uvicorn
 
     server = uvicorn.Server(uvicorn.Config("service.app:app", access_log=False))

@@ -1,4 +1,4 @@
-"""The linkage format (issue 13): derived equations checked at configurations computed
+"""The linkage format: derived equations checked at configurations computed
 independently (numpy forward kinematics), equivalence with the hand-written examples, the
 classes at known singular configurations, sections, and the user errors."""
 

@@ -1,4 +1,4 @@
-"""The paper's example end to end (issue 3 §4): the seven kinds of boxes of its Table 3, with
+"""The paper's example end to end: the seven kinds of boxes of its Table 3, with
 the paper's test outcomes, and the classes it reports, confirmed by witnesses.
 
 The whole singularity set takes long to classify, so the test classifies windows of

@@ -1,4 +1,4 @@
-"""The service takes the linkage format like the equation format (issue 13)."""
+"""The service takes the linkage format like the equation format."""
 
 from __future__ import annotations
 

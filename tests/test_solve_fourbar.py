@@ -1,4 +1,4 @@
-"""The four-bar at a fixed crank angle (issue 2 §6): boxes around both assembly modes only."""
+"""The four-bar at a fixed crank angle: boxes around both assembly modes only."""
 
 import json
 from pathlib import Path

@@ -1,4 +1,4 @@
-"""An infeasible system gives no boxes (issue 2 §6), and says its run was complete."""
+"""An infeasible system gives no boxes, and says its run was complete."""
 
 import pytest
 

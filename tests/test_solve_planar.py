@@ -1,4 +1,4 @@
-"""The planar manipulator's configuration space (issue 2 §6): configurations found by solving
+"""The planar manipulator's configuration space: configurations found by solving
 the loop equations at random inputs all lie in solution boxes."""
 
 import json

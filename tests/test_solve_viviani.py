@@ -1,4 +1,4 @@
-"""Viviani's curve (issue 2 §6): every point of its parametrisation lies in a solution box."""
+"""Viviani's curve: every point of its parametrisation lies in a solution box."""
 
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""Adversarial soundness harness (issue 14): no known solution is ever lost, and truly empty gaps
+"""Adversarial soundness harness: no known solution is ever lost, and truly empty gaps
 are removed.
 
 Every system here has solutions that are floats *exactly* (dyadic roots, Pythagorean points
