@@ -1,7 +1,7 @@
 """How closely `--max-seconds` holds: `singmap classify MECH --max-seconds T` for several T; a
 markdown table.
 
-    python bench/bench_deadline.py tests/data/gough_stewart_section.json --limits 20 60 120
+    python bench/bench_deadline.py tests/data/gough_stewart_6dof.json --limits 20 60 120
 
 Each run is a fresh process (`python -m singmap classify MECH --sigma S --max-seconds T`, two
 processes by default, as a user runs it); its wall seconds from start to exit, the CPU seconds

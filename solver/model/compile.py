@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,12 +96,15 @@ def compile_mechanism(mech: Mechanism) -> Model:
     symbols = mech.symbols()
     qnames = mech.qnames()
     q_lo, q_hi, limits = _bounds(mech)
-    phi = tuple(parse_equation(text, symbols) for text in mech.equations)
+    raw_phi = tuple(parse_equation(text, symbols) for text in mech.equations)
     circles = tuple(Poly.var(c) ** 2 + Poly.var(s) ** 2 - 1.0 for c, s in symbols.angles.values())
     columns = tuple(v.name for role in ROLES for v in mech.variables if v.role == role)
     n = sum(v.role == "input" for v in mech.variables)
-    N = len(phi)
-    L_poly = _velocity_matrix(mech, phi, columns)
+    N = len(raw_phi)
+    fixed = _fixed_coordinates(mech)
+    phi = tuple(eq.substitute(fixed) for eq in raw_phi)
+    L_poly = _velocity_matrix(mech, raw_phi, columns)
+    L_poly.flat[:] = [entry.substitute(fixed) for entry in L_poly.flat]
     cols_P = np.arange(2 * n, len(columns))
     return Model(
         mechanism=mech,
@@ -121,6 +125,22 @@ def compile_mechanism(mech: Mechanism) -> Model:
         _phi_eval=PolyArray(phi + circles, (N + len(circles),)),
         _L_eval=PolyArray(L_poly.ravel(), L_poly.shape),
     )
+
+
+def _fixed_coordinates(mech: Mechanism) -> dict[int, float]:
+    """The q coordinates of the variables given a ``value``: a real's value, an angle's cosine
+    and sine -- substituted into Phi and L, so the relaxations never carry them as factors."""
+    symbols = mech.symbols()
+    fixed: dict[int, float] = {}
+    for var in mech.variables:
+        if var.value is None:
+            continue
+        if var.kind == "real":
+            fixed[symbols.reals[var.name]] = float(var.value)
+        else:
+            c, s = symbols.angles[var.name]
+            fixed[c], fixed[s] = math.cos(var.value), math.sin(var.value)
+    return fixed
 
 
 def _bounds(mech: Mechanism) -> tuple[np.ndarray, np.ndarray, tuple[JointLimit, ...]]:

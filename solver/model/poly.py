@@ -130,6 +130,21 @@ class Poly:
             terms[key] = terms.get(key, 0.0) + c * p
         return Poly(terms)
 
+    def substitute(self, values: Mapping[int, float]) -> Poly:
+        """The polynomial with ``x_var = values[var]`` for each fixed variable (coefficients
+        multiplied out once, in float)."""
+        terms: dict[Monomial, float] = {}
+        for m, c in self.terms.items():
+            kept = []
+            for var, p in m:
+                if var in values:
+                    c *= values[var] ** p
+                else:
+                    kept.append((var, p))
+            key = tuple(kept)
+            terms[key] = terms.get(key, 0.0) + c
+        return Poly(terms)
+
     def __call__(self, x: np.ndarray) -> np.ndarray | float:
         """Value at a point ``x`` (or at points ``x[..., :]``)."""
         x = np.asarray(x, dtype=float)
