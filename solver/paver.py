@@ -16,6 +16,7 @@ import numpy as np
 
 from solver.contractors import KernelContractor, Linearization, LPShrink, Propagation
 from solver.deadline import DeadlineError, check
+from solver.model import build_system, other_side
 from solver.smear import largest_smear, widest
 from solver.system import ExpandedSystem
 
@@ -27,6 +28,8 @@ KERNEL_LP_FACTOR = 1.0
 KERNEL_LP_FLOOR = 0.2
 NARROW_FACTOR = 2.0
 SPLIT_WIDTH = 0.4
+PROOF_MAX_BOXES = 200
+PROOF_NEWTON_ITERATIONS = 4
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,7 @@ class PaveStats:
     empty_by_propagation: int = 0
     empty_by_weyl: int = 0
     empty_by_lp: int = 0
+    empty_by_subpaving: int = 0
     lp_uncertified: int = 0
     lps: int = 0
     lp_seconds: float = 0.0
@@ -90,13 +94,16 @@ class Paver:
     """Solve one system over boxes; keeps the system's contractors (and LP model) for reuse."""
 
     def __init__(self, system: ExpandedSystem, measure: str = "y", lp_factor: float = LP_FACTOR,
-                 lp_floor: float = 0.0, kernel: KernelContractor | None = None):
+                 lp_floor: float = 0.0, kernel: KernelContractor | None = None,
+                 prover: EmptinessProof | None = None):
         """``measure`` says which variables are bisected and held against sigma: ``"y"`` all
         y variables (kernel vectors included), ``"q"`` only the model coordinates;
         ``kernel`` drops the boxes on which a kernel matrix provably keeps full rank and
-        narrows the kernel vectors of the others."""
+        narrows the kernel vectors of the others; ``prover`` drops the boxes under sigma whose
+        model coordinates it proves free of solutions."""
         self.system = system
         self.kernel = kernel
+        self.prover = prover
         self.n_split = {"y": system.n_y, "q": system.n_q}[measure]
         self.propagate = Propagation(system)
         self.linearize = Linearization(system)
@@ -297,7 +304,43 @@ class Paver:
             return None
         if solved:
             return lo, hi
-        return self._contract_lp(lo, hi, sigma, stats, deadline)
+        box = self._contract_lp(lo, hi, sigma, stats, deadline)
+        if box is not None and self._proved_empty(box, sigma, deadline):
+            stats.empty_by_subpaving += 1
+            return None
+        return box
+
+    def _proved_empty(self, box: tuple[np.ndarray, np.ndarray], sigma: float,
+                      deadline: float | None) -> bool:
+        """Whether the prover shows a box under sigma free of solutions (not tried on a box
+        where Newton from its middle finds one)."""
+        lo, hi = box
+        if self.prover is None or float(self.sizes(lo, hi)) >= sigma:
+            return False
+        if self.linearize.holds_solution(lo[None], hi[None], PROOF_NEWTON_ITERATIONS)[0]:
+            return False
+        n_q = self.system.n_q
+        return self.prover(lo[:n_q], hi[:n_q], sigma, deadline)
+
+
+class EmptinessProof:
+    """Proves boxes of model coordinates free of the solutions of a system: a run of its paver
+    over the box, stopped at its first solution box or after ``PROOF_MAX_BOXES`` boxes, that
+    ends with neither (a run that stops early proves nothing)."""
+
+    def __init__(self, paver: Paver):
+        self.paver = paver
+
+    def __call__(self, q_lo: np.ndarray, q_hi: np.ndarray, sigma: float,
+                 deadline: float | None = None) -> bool:
+        """Whether ``[q_lo, q_hi]`` provably holds no solution; ``DeadlineError`` once
+        ``deadline`` has passed."""
+        box = self.paver.system.box_from_q(q_lo, q_hi)
+        limits = Limits(first_solution=True, max_boxes=PROOF_MAX_BOXES, deadline=deadline)
+        result = self.paver.run(sigma, box[None], limits)
+        if result.timed_out:
+            raise DeadlineError
+        return result.complete and not len(result.solutions)
 
 
 def _limit_reached(limits: Limits, stats: PaveStats, t0: float, solutions: list) -> bool:
@@ -330,7 +373,17 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     if not system.kernels:
         return Paver(system, measure="q")
     return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,
-                 kernel=KernelContractor(model, system))
+                 kernel=KernelContractor(model, system), prover=_other_side_proof(system, model))
+
+
+def _other_side_proof(system: ExpandedSystem, model) -> EmptinessProof | None:
+    """The emptiness proof of a solve's boxes by the system with its kernel on the other side
+    of its matrix (``solver.model.other_side``), when that has the same solutions."""
+    spec = other_side(model, system.source, system.kernels)
+    if spec is None:
+        return None
+    dual = build_system(model, spec)
+    return EmptinessProof(Paver(dual, kernel=KernelContractor(model, dual)))
 
 
 def pave(system: ExpandedSystem, sigma: float, boxes: np.ndarray | None = None,

@@ -19,6 +19,7 @@ from solver.model.systems import (
     build_system,
     check_spec,
     lift,
+    other_side,
 )
 
 __all__ = [
@@ -39,4 +40,5 @@ __all__ = [
     "compile_mechanism",
     "lift",
     "load_mechanism",
+    "other_side",
 ]

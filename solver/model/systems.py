@@ -50,6 +50,20 @@ FORWARD = SystemSpec("forward", (Kernel("xi", "L_I", "left"),))
 INVERSE = SystemSpec("inverse", (Kernel("xi", "L_O", "left"),))
 
 
+def other_side(model: Model, name: str, kernels: tuple[Kernel, ...]) -> SystemSpec | None:
+    """The system of one kernel condition with the kernel on the other side of its matrix,
+    when the matrix is square (``L_I`` and ``L_O`` of a non-redundant mechanism): a square
+    matrix has a unit left kernel vector exactly where it has a unit right one, so both
+    systems have the same configurations; ``None`` otherwise."""
+    if len(kernels) != 1:
+        return None
+    (kernel,) = kernels
+    if len(model.column_indices(kernel.matrix)) != model.N:
+        return None
+    side = "right" if kernel.side == "left" else "left"
+    return SystemSpec(f"{name} ({side} kernel)", (Kernel(kernel.name, kernel.matrix, side),))
+
+
 def symmetry_direction(k: int) -> np.ndarray:
     """The fixed generic unit vector ``d`` of the half-space ``d . xi >= 0`` in R^k."""
     d = np.random.default_rng([SYMMETRY_SEED, k]).standard_normal(k)
