@@ -23,6 +23,9 @@ SPACE_COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
 ANGLE_COORDINATES = ("phi", "roll", "pitch", "yaw")
 Coordinate = Literal["x", "y", "z", "phi", "roll", "pitch", "yaw"]
 DIMENSION = {"plane": 2, "3d": 3, "sphere": 3}
+LEGS = ("S-P-S", "U-P-S", "R-P-S")
+"""Variable-length legs: one entry for a whole leg, its length the variable (3d only)."""
+JOINT_TYPES = {"plane": ("R", "P"), "3d": ("R", "P", "S", "U", "C", *LEGS), "sphere": ("R",)}
 NAME = r"^[A-Za-z_][A-Za-z0-9_]*$"
 
 
@@ -69,12 +72,17 @@ class Joint(BaseModel):
     sphere; the plane's normal in the plane): at angle 0 the two frames are parallel. ``C``
     turns and slides along ``axis`` (the range is its length's); ``U`` turns about ``axis``
     (first body's frame), then about ``axis2`` (second body's frame).
+
+    A leg ``S-P-S``, ``U-P-S`` or ``R-P-S`` is a whole chain in one entry: its first joint on
+    the first body at ``at[0]``, its ball on the second body at ``at[1]``, its length (the
+    distance of the two points, positive) the variable; an ``R-P-S`` leg's ``axis`` is its
+    revolute axis (first body's frame), which the leg stays perpendicular to.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: Name
-    type: Literal["R", "P", "S", "U", "C"]
+    type: Literal["R", "P", "S", "U", "C", "S-P-S", "U-P-S", "R-P-S"]
     bodies: tuple[Name, Name]
     at: tuple[PointRef | None, PointRef | None] | None = None
     axis: Vector | None = None
@@ -92,8 +100,15 @@ class Joint(BaseModel):
                 raise MechanismError(name, "the axis has zero length")
         if (self.axis2 is None) != (self.type != "U"):
             raise MechanismError("axis2", "a universal joint, and only it, has a second axis")
-        if self.type in ("P", "C", "U") and self.axis is None:
-            raise MechanismError("axis", f"a {self.type} joint needs an axis")
+        if self.type in ("P", "C", "U", "R-P-S") and self.axis is None:
+            raise MechanismError("axis", f"{_a(self.type)} {self.type} "
+                                 f"{'leg' if self.type in LEGS else 'joint'} needs an axis")
+        if self.type in ("S-P-S", "U-P-S") and self.axis is not None:
+            raise MechanismError("axis", f"{_a(self.type)} {self.type} leg has no axis (its "
+                                 "equation is its length's; only an R-P-S leg has one, its "
+                                 "revolute axis)")
+        if self.type in LEGS:
+            self._check_leg()
         if self.type in ("P", "C"):
             if self.unit == "deg":
                 raise MechanismError("unit", f"a {self.type} joint's range is a length")
@@ -114,6 +129,21 @@ class Joint(BaseModel):
             _check_angles("range", self.range or (), self.unit)
             _check_angles("value", () if self.value is None else (self.value,), self.unit)
         return self
+
+    def _check_leg(self) -> None:
+        """A leg's lengths: a range or a value, positive (at length 0 the direction of the leg,
+        hence its joint angles, is not defined)."""
+        if self.unit == "deg":
+            raise MechanismError("unit", f"{_a(self.type)} {self.type} leg's range is a length")
+        if self.range is None and self.value is None:
+            raise MechanismError("range", f"{_a(self.type)} {self.type} leg needs a range "
+                                          "(its lengths) or a value")
+        if self.range is not None and self.value is None and self.range[0] <= 0:
+            raise MechanismError("range", f"a leg's length is positive, got [{self.range[0]:g}, "
+                                          f"{self.range[1]:g}]: at length 0 its direction is "
+                                          "not defined")
+        if self.value is not None and self.value <= 0:
+            raise MechanismError("value", f"a leg's length is positive, got {self.value:g}")
 
     def radians(self, value: float) -> float:
         """A range bound or value of this joint in the model's unit (radians for degrees)."""
@@ -221,7 +251,7 @@ class Linkage(BaseModel):
                 raise MechanismError(f"output.joints[{k}]", f"unknown joint '{name}'")
             if self.joints[joints[name]].type in ("S", "U"):
                 raise MechanismError(f"output.joints[{k}]", f"joint '{name}' has no single "
-                                     "variable (an output joint is R, P or C)")
+                                     "variable (an output joint is R, P, C or a leg)")
             if self.joints[joints[name]].actuated:
                 raise MechanismError(f"output.joints[{k}]", f"joint '{name}' is actuated "
                                      "(an input); an output is a different joint")
@@ -243,7 +273,7 @@ class Linkage(BaseModel):
             for name in ("axis", "axis2"):
                 if getattr(joint, name) is not None:
                     _check_dimension(f"joints[{i}].{name}", getattr(joint, name), dim)
-            allowed = {"plane": "RP", "3d": "RPSUC", "sphere": "R"}[self.space]
+            allowed = JOINT_TYPES[self.space]
             if joint.type not in allowed:
                 raise MechanismError(f"joints[{i}].type", f"a {self.space} linkage has joints "
                                      f"{', '.join(allowed)}")
@@ -277,6 +307,11 @@ class Linkage(BaseModel):
             raise MechanismError(field, f"body '{body}' has no point '{ref}' "
                                         f"(its points: {', '.join(points) or 'none'})")
         return points[ref]
+
+
+def _a(name: str) -> str:
+    """The article before a joint type's name as it is read out ("an R", "an S", "a U")."""
+    return "an" if name[0] in "RS" else "a"
 
 
 def _unique(field: str, names: list[str]) -> dict[str, int]:

@@ -9,6 +9,11 @@ about its axis (Rodrigues, linear in cos and sin), a prismatic joint slides it, 
 joint does both along one axis, a universal joint turns it about two axes, a spherical joint
 gives the child its own roll, pitch and yaw. Each spherical joint left out of the tree
 closes a loop with three position equations.
+
+Legs (``S-P-S``, ``U-P-S``, ``R-P-S``) are never in the tree: each is one distance equation
+``|A - B|^2 = r^2`` between its two end points (an ``R-P-S`` leg also stays perpendicular to
+its revolute axis, a second equation). A body that the tree cannot reach but that legs hold
+(a Gough–Stewart platform) is *free*: its position and roll, pitch, yaw are variables.
 """
 
 from __future__ import annotations
@@ -16,12 +21,14 @@ from __future__ import annotations
 import math
 
 from solver.model.linkage import spatial as sp
-from solver.model.linkage.base import Derivation
+from solver.model.linkage.base import OUTPUT_PAD, Derivation
 from solver.model.linkage.graph import Edge, cycle_of, spanning_tree
-from solver.model.linkage.schema import GROUND, Linkage
+from solver.model.linkage.schema import GROUND, LEGS, Linkage
 from solver.model.mechanism import MechanismError
 
-CONSTRAINTS = {"R": 5, "P": 5, "S": 3, "U": 4, "C": 4}
+CONSTRAINTS = {"R": 5, "P": 5, "S": 3, "U": 4, "C": 4, "S-P-S": 0, "U-P-S": 0, "R-P-S": 1}
+"""6 - f of each joint; a leg counts as the chain it stands for with its length free (U-P-S:
+f = 2 + 1 + 3; S-P-S: 3 + 1 + 3 less its spin about its own axis; R-P-S: 1 + 1 + 3)."""
 PITCH_LIMIT = math.radians(80.0)
 RPY = ("roll", "pitch", "yaw")
 
@@ -30,25 +37,36 @@ class SpatialDerivation(Derivation):
     """The variables and equations of a 3d or spherical linkage (built on construction)."""
 
     def __init__(self, link: Linkage) -> None:
-        """Cut binary links, build the tree, close the loops, add the output equations."""
+        """Cut binary links and legs, give the free bodies their poses, build the tree, close
+        the loops, links and legs, add the output equations."""
         super().__init__(link)
         self.sphere = link.space == "sphere"
         self.links = self._binary_links()
         cut = {j for _, *pair in self.links for j in pair}
+        self.legs = [i for i, j in enumerate(link.joints) if j.type in LEGS]
         self._check_counts(*self._grubler())
-        edges = [Edge(i, *j.bodies) for i, j in enumerate(link.joints) if i not in cut]
-        self.tree = spanning_tree(GROUND, edges, [e for e in edges
-                                                  if link.joints[e.index].type != "S"])
+        edges = [Edge(i, *j.bodies) for i, j in enumerate(link.joints)
+                 if i not in cut and j.type not in LEGS]
         removed = {body for body, _, _ in self.links}
+        held = spanning_tree(GROUND, edges + [Edge(i, *link.joints[i].bodies)
+                                              for i in self.legs]).reached
         for i, body in enumerate(link.bodies):
-            if body.name not in self.tree.reached and body.name not in removed:
+            if body.name not in held and body.name not in removed:
                 raise MechanismError(f"bodies[{i}]", f"body '{body.name}' is not connected "
                                                      "to the ground by any chain of joints")
+        self.free = self._free_bodies(edges, removed)
+        roots = [Edge(len(link.joints) + k, GROUND, body) for k, body in enumerate(self.free)]
+        self.tree = spanning_tree(GROUND, edges + roots, [e for e in edges + roots
+                                                          if e in roots or
+                                                          link.joints[e.index].type != "S"])
         self.rotation: dict[str, sp.Mat3] = {GROUND: sp.identity()}
         self.origin: dict[str, sp.Vec3] = {GROUND: sp.vector((0.0, 0.0, 0.0))}
+        self.free_positions: dict[str, list[int]] = {}
         self._place_bodies()
+        self._bound_free_bodies()
         self._close_loops()
         self._close_links()
+        self._close_legs()
         self._output()
         self._check_names()
 
@@ -74,6 +92,32 @@ class SpatialDerivation(Derivation):
             if kept <= reached:
                 found.append((body.name, at[0], at[1]))
         return found
+
+    def _free_bodies(self, edges: list[Edge], removed: set[str]) -> list[str]:
+        """The bodies placed by their own pose variables: of each set of bodies that joints
+        (not legs) join to each other but not to the ground, one that holds a leg to a body
+        joined to the ground (that leg's reach bounds its position): the output body if it
+        does, else the first in the file."""
+        names = [b.name for b in self.link.bodies]
+        grounded = self.grounded = spanning_tree(GROUND, edges).reached
+        out = self.link.output.body
+        free: list[str] = []
+        placed = set(grounded) | removed
+        for body in names:
+            if body in placed:
+                continue
+            component = spanning_tree(body, edges).reached
+            placed |= component
+            anchored = [b for b in sorted(component, key=lambda b: (b != out, names.index(b)))
+                        if any(b in self.link.joints[i].bodies
+                               and set(self.link.joints[i].bodies) - {b} <= grounded
+                               for i in self.legs)]
+            if not anchored:
+                raise MechanismError(f"bodies[{names.index(body)}]", f"body '{body}' is held "
+                                     "by legs but has no leg to a body that joints join to the "
+                                     "ground (its position is bounded by such a leg's reach)")
+            free.append(anchored[0])
+        return free
 
     def _grubler(self) -> tuple[int, str]:
         """The Grübler–Kutzbach mobility and its formula (3d: less one idle spin per S-S
@@ -112,6 +156,9 @@ class SpatialDerivation(Derivation):
     def _place_bodies(self) -> None:
         """Rotation and origin of every body along the tree, with the joint variables."""
         for edge, parent, child in self.tree.order:
+            if edge.index >= len(self.link.joints):
+                self._place_free(child)
+                continue
             i, joint = edge.index, self.link.joints[edge.index]
             if joint.type == "S":
                 self.rotation[child] = sp.rpy(*self._rpy_variables(child))
@@ -124,6 +171,85 @@ class SpatialDerivation(Derivation):
                 gap = self._gap(i)
                 self.origin[child] = gap if child == joint.bodies[1] else sp.vadd(
                     sp.vector((0.0, 0.0, 0.0)), gap, sign=-1)
+
+    def _place_free(self, body: str) -> None:
+        """A free body: its roll, pitch, yaw and the position of its reference point (the
+        output point of the output body, else its origin), ``x, y, z`` for the output body
+        (outputs if chosen) and ``x_<body>``... otherwise; their ranges are set once every
+        other body is placed (``_bound_free_bodies``)."""
+        out = self.link.output
+        self.rotation[body] = sp.rpy(*self._rpy_variables(body))
+        position = []
+        for axis in "xyz":
+            if body == out.body:
+                role = "output" if axis in out.chosen() else "passive"
+                value = out.values.get(axis)
+                origin = self.output_origin(axis)
+                name = axis
+            else:
+                role, value, origin, name = "passive", None, None, f"{axis}_{body}"
+            self.free_positions.setdefault(body, []).append(len(self.variables))
+            self._variable(name, "real", role, (0.0, 0.0), value, origin)
+            position.append(sp.var(name))
+        offset = sp.matvec(self.rotation[body], sp.vector(self._reference(body)))
+        self.origin[body] = sp.vadd(position, offset, sign=-1)
+
+    def _reference(self, body: str) -> tuple[float, ...]:
+        """The point of a free body whose position is its variables (body frame)."""
+        out = self.link.output
+        if body == out.body:
+            return self.link.point(body, out.point, "output.point")
+        return (0.0, 0.0, 0.0)
+
+    def _bound_free_bodies(self) -> None:
+        """The ranges of the free bodies' positions: the user's (output ``ranges``), else the
+        box that every leg between the body and a body placed from the ground can reach (the
+        leg's far end by its own bound, plus the leg's longest length, plus the distance of
+        the leg's point from the reference point), padded."""
+        out = self.link.output
+        for body, indices in self.free_positions.items():
+            ref = self._reference(body)
+            lo, hi = [-math.inf] * 3, [math.inf] * 3
+            reaching = []
+            for i in self.legs:
+                joint = self.link.joints[i]
+                if body not in joint.bodies:
+                    continue
+                side = joint.bodies.index(body)
+                other = joint.bodies[1 - side]
+                if other not in self.grounded:
+                    continue
+                reaching.append(i)
+                far = self._world(other, self._point(i, 1 - side))
+                near = self._point(i, side)
+                arm = math.dist(near, ref) + max(map(abs, joint.range or (joint.value,) * 2))
+                for axis in range(3):
+                    centre, reach = sp.bound(sp.reduced(far[axis]), self._lengths())
+                    lo[axis] = max(lo[axis], centre - reach - arm)
+                    hi[axis] = min(hi[axis], centre + reach + arm)
+            for axis, k in enumerate(indices):
+                name = "xyz"[axis]
+                var = self.variables[k]
+                if body == out.body and name in out.ranges:
+                    var["range"] = list(out.ranges[name])
+                elif "range" in var:
+                    if lo[axis] > hi[axis]:
+                        names = ", ".join(self.link.joints[i].name for i in reaching)
+                        raise MechanismError(f"joints[{reaching[0]}]", f"the legs {names} of "
+                                             f"body '{body}' cannot all reach it (their "
+                                             f"lengths' reach along {name} does not overlap)")
+                    pad = OUTPUT_PAD * (1.0 + hi[axis] - lo[axis])
+                    var["range"] = [lo[axis] - pad, hi[axis] + pad]
+
+    def _lengths(self) -> dict[str, float]:
+        """The largest ``|d|`` of every length variable and of every free body's position
+        coordinate (over its range or value)."""
+        lengths = super()._lengths()
+        for indices in self.free_positions.values():
+            for k in indices:
+                var = self.variables[k]
+                lengths[var["name"]] = max(map(abs, var.get("range") or [var["value"]]))
+        return lengths
 
     def _turn(self, i: int) -> sp.Mat3:
         """The rotation of joint ``i`` (second body's frame in the first's), declaring its
@@ -149,8 +275,8 @@ class SpatialDerivation(Derivation):
                          sp.rodrigues(_unit(joint.axis2), second))
 
     def _rpy_variables(self, body: str) -> tuple[str, str, str]:
-        """Roll, pitch, yaw variables of a body placed by a spherical joint (named ``roll``...
-        for the output body, whose chosen ones are outputs)."""
+        """Roll, pitch, yaw variables of a body placed by a spherical joint or free (named
+        ``roll``... for the output body, whose chosen ones are outputs)."""
         out = self.link.output
         names = RPY if body == out.body else tuple(f"{a}_{body}" for a in RPY)
         for axis, name in zip(RPY, names, strict=True):
@@ -210,6 +336,27 @@ class SpatialDerivation(Derivation):
             self._equation(_nonconstant(poly, f"joints[{i}]", "link"), f"link {body}")
             self.closing.append(f"link {body}")
 
+    def _close_legs(self) -> None:
+        """One distance equation per leg, ``|A - B|^2 - r^2`` with ``r`` its length; an R-P-S
+        leg also ``n . (B - A) = 0`` with ``n`` its revolute axis (turned with the first
+        body)."""
+        for i in self.legs:
+            joint = self.link.joints[i]
+            bounds, value = joint.range, joint.value
+            self._variable(joint.name, "real", self._role(i), bounds, value,
+                           self.joint_origin(i))
+            b0, b1 = joint.bodies
+            d = sp.vadd(self._world(b1, self._point(i, 1)), self._world(b0, self._point(i, 0)),
+                        sign=-1)
+            length = sp.var(joint.name)
+            poly = sp.add(sp.dot(d, d), sp.mul(length, length), sign=-1)
+            self._equation(_nonconstant(poly, f"joints[{i}]", "leg"), joint.name)
+            if joint.type == "R-P-S":
+                normal = sp.matvec(self.rotation[b0], sp.vector(_unit(joint.axis)))
+                self._equation(_nonconstant(sp.dot(normal, d), f"joints[{i}]", "leg plane"),
+                               joint.name)
+            self.closing.append(f"leg {joint.name}")
+
     def _output(self) -> None:
         """Output variables x, y, z (equations); roll, pitch, yaw checked to be the body's."""
         out = self.link.output
@@ -218,13 +365,14 @@ class SpatialDerivation(Derivation):
         chosen = out.chosen()
         where = self._world(out.body, self.link.point(out.body, out.point, "output.point"))
         for axis, name in enumerate("xyz"):
-            if name in chosen:
+            if name in chosen and out.body not in self.free:
                 poly = sp.reduced(where[axis])
                 self._position_output(name, *sp.bound(poly, self._lengths()), sp.text(poly))
         names = {v["name"] for v in self.variables}
         if any(a in chosen for a in RPY) and "roll" not in names:
             raise MechanismError("output.coordinates", f"roll, pitch and yaw are the angles of "
-                                 f"a body placed by a spherical joint; body '{out.body}' is "
+                                 "a body placed by a spherical joint or held free by legs; "
+                                 f"body '{out.body}' is "
                                  "placed by revolute or prismatic joints: name one of them in "
                                  "output.joints instead")
 
