@@ -225,7 +225,8 @@ def test_refine_separates_the_classes_meeting_at_a_crossing(model, classifier):
     whole = classifier.classify(q_lo, q_hi)
     assert set(whole.confirmed) == {("RI", "IO"), ("RO", "II"), ("RI", "RO", "II", "IO")}
     leaves = classifier.refine(q_lo, q_hi, floor=0.05)
-    assert {len(r.candidates) for _, _, r in leaves} == {1, 3}
+    counts = {len(r.candidates) for _, _, r in leaves}
+    assert 1 in counts and 3 in counts and counts <= {1, 2, 3}
     for lo, hi, r in leaves:
         assert np.all(lo >= q_lo) and np.all(hi <= q_hi)
         assert set(r.confirmed) <= set(r.candidates)

@@ -2,7 +2,8 @@
 classification; a box the deadline stops is kept as it was, so nothing is lost or duplicated.
 
 The Gough-Stewart platform with its orientation free (tests/data) is the mechanism whose LPs the
-compiled simplex hands to HiGHS: its first box alone takes longer than these tests' limits."""
+compiled simplex hands to HiGHS (its forward singular set written with the left kernel of L_I):
+its first box alone takes longer than these tests' limits."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from service_support import ROOT
 from solver.classify import Classifier
 from solver.deadline import DeadlineError, after
 from solver.io import records_from_boxes
-from solver.model import build_system, compile_mechanism, load_mechanism
+from solver.model import Kernel, SystemSpec, build_system, compile_mechanism, load_mechanism
 from solver.paver import Limits, solve_paver
 from solver.run import SPECS, classify_until
 
@@ -28,9 +29,11 @@ SLACK = 1.0  # seconds a cut may take past its deadline in these in-process test
 
 @pytest.fixture(scope="module")
 def gough_stewart():
-    """The free-orientation Gough-Stewart's model and the paver of its forward system."""
+    """The free-orientation Gough-Stewart's model and the paver of its forward singular set
+    written with the left kernel of L_I (``L_I^T xi = 0``), whose LPs go to HiGHS."""
     model = compile_mechanism(load_mechanism(FREE_ORIENTATION))
-    return model, solve_paver(build_system(model, SPECS["forward"]), model)
+    left = SystemSpec("forward", (Kernel("xi", "L_I", "left"),))
+    return model, solve_paver(build_system(model, left), model)
 
 
 def test_highs_stops_at_the_deadline_inside_one_lp(gough_stewart):

@@ -56,7 +56,7 @@ def test_singular_configuration_solves_the_system(spec, block):
     M = model.submatrix(block, model.L_at(q))
     assert np.linalg.svd(M, compute_uv=False)[-1] < 1e-9
     system = build_system(model, spec)
-    xi = unit_null_vector(M, "left")
+    xi = unit_null_vector(M, spec.kernels[0].side)
     assert_solution(system, np.concatenate([q, xi]))
     assert system.source == spec.name
     assert system.names[system.n_q:system.n_y] == tuple(f"xi[{k}]" for k in range(6))

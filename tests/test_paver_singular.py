@@ -25,7 +25,7 @@ def singular_points(model, block: str, count: int) -> list[np.ndarray]:
     points = []
     for seed in range(count):
         q = model.q_of(solve_config(model, seed, extra=det))
-        xi = unit_null_vector(model.submatrix(block, model.L_at(q)), "left")
+        xi = unit_null_vector(model.submatrix(block, model.L_at(q)), system.kernels[0].side)
         points.append(lift(system, np.concatenate([q, xi])))
     return points
 

@@ -11,7 +11,7 @@ from service.app import create_app
 
 def test_the_trace_is_the_whole_task_tree_of_a_finished_job(client, fleet):
     fleet.start(2)
-    job_id = submit(client, mechanism("fourbar"), sigma=0.05)
+    job_id = submit(client, mechanism("arm2r"), sigma=0.05)
     info = wait_until(client, job_id)
     assert info["status"] == "done"
     answer = client.get(f"/v1/jobs/{job_id}/trace")

@@ -46,8 +46,8 @@ class SystemSpec:
 
 
 CONFIG = SystemSpec("config")
-FORWARD = SystemSpec("forward", (Kernel("xi", "L_I", "left"),))
-INVERSE = SystemSpec("inverse", (Kernel("xi", "L_O", "left"),))
+FORWARD = SystemSpec("forward", (Kernel("xi", "L_I", "right"),))
+INVERSE = SystemSpec("inverse", (Kernel("xi", "L_O", "right"),))
 
 
 def other_side(model: Model, name: str, kernels: tuple[Kernel, ...]) -> SystemSpec | None:
