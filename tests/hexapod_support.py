@@ -32,10 +32,11 @@ def rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return rz @ ry @ rx
 
 
-def legs(p: np.ndarray) -> np.ndarray:
-    """The six leg vectors (platform anchor minus base anchor) at position p."""
-    a, b, angles = base_and_platform()
-    return p + b @ rotation(*angles).T - a
+def legs(p: np.ndarray, angles: np.ndarray | None = None) -> np.ndarray:
+    """The six leg vectors (platform anchor minus base anchor) at position p and orientation
+    ``angles`` (roll, pitch, yaw; default the section's)."""
+    a, b, section = base_and_platform()
+    return p + b @ rotation(*(section if angles is None else angles)).T - a
 
 
 def leg_lengths(p: np.ndarray) -> np.ndarray:
@@ -49,6 +50,20 @@ def pluecker_det(p: np.ndarray) -> float:
     a, _, _ = base_and_platform()
     u = legs(p)
     return float(np.linalg.det(np.hstack([u, np.cross(a, u)])))
+
+
+def position_axes(model) -> list[int]:
+    """Where x, y, z and the leg lengths L1..L6 sit in the model's q."""
+    names = list(model.qnames)
+    return [names.index(v) for v in ("x", "y", "z", *(f"L{i}" for i in range(1, 7)))]
+
+
+def in_cover(model, boxes: np.ndarray, p: np.ndarray) -> bool:
+    """Whether some box (bounds over the model's q, or over a system's x) holds the
+    configuration of the section at position p: p and its leg lengths."""
+    u = np.r_[p, leg_lengths(p)]
+    cover = boxes[:, :, position_axes(model)]
+    return bool(((cover[:, 0] <= u) & (u <= cover[:, 1])).all(axis=1).any())
 
 
 def forward_singular_points(xy=SECTION_XY) -> list[np.ndarray]:

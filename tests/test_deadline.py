@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from hexapod_support import FREE_ORIENTATION, forward_singular_points, leg_lengths
+from hexapod_support import FREE_ORIENTATION, forward_singular_points, in_cover
 from service_support import ROOT
 
 from solver.classify import Classifier
@@ -51,8 +51,6 @@ def test_a_cut_run_keeps_the_box_it_was_in(gough_stewart):
     model, paver = gough_stewart
     points = forward_singular_points()
     assert len(points) >= 4
-    names = list(model.qnames)
-    axes = [names.index(v) for v in ("x", "y", "z", *(f"L{i}" for i in range(1, 7)))]
     for seconds in (0.5, 2.0):
         started = time.monotonic()
         result = paver.run(0.3, None, Limits(deadline=after(seconds)))
@@ -60,10 +58,9 @@ def test_a_cut_run_keeps_the_box_it_was_in(gough_stewart):
         assert result.timed_out and len(result.frontier)
         if result.stats.boxes_processed == 0:
             assert np.array_equal(result.frontier, paver.system.initial_box[None])
-        boxes = np.concatenate([result.solutions, result.frontier])[:, :, axes]
+        boxes = np.concatenate([result.solutions, result.frontier])
         for p in points:
-            u = np.r_[p, leg_lengths(p)]
-            assert ((boxes[:, 0] <= u) & (u <= boxes[:, 1])).all(axis=1).any(), p
+            assert in_cover(model, boxes, p), p
 
 
 def box_keys(boxes: np.ndarray) -> list[bytes]:

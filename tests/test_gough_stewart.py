@@ -9,7 +9,14 @@ import itertools
 
 import numpy as np
 import pytest
-from hexapod_support import SECTION, forward_singular_points, leg_lengths, legs, pluecker_det
+from hexapod_support import (
+    SECTION,
+    forward_singular_points,
+    in_cover,
+    legs,
+    pluecker_det,
+    position_axes,
+)
 
 from solver.classify import Classifier
 from solver.io import q_bounds, records_from_boxes
@@ -30,12 +37,6 @@ def section():
     result = paver.run(SIGMA)
     assert result.complete
     return model, system, paver, result.solutions
-
-
-def position_axes(model) -> list[int]:
-    """Where x, y, z and the leg lengths sit in q."""
-    names = list(model.qnames)
-    return [names.index(v) for v in ("x", "y", "z", *(f"L{i}" for i in range(1, 7)))]
 
 
 def section_q(model, p: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -63,10 +64,8 @@ def test_the_forward_cover_holds_the_pluecker_cubic(section):
     model, _, _, boxes = section
     points = forward_singular_points(GRID)
     assert len(points) >= 30
-    cover = boxes[:, :, position_axes(model)]
     for p in points:
-        u = np.r_[p, leg_lengths(p)]
-        assert ((cover[:, 0] <= u) & (u <= cover[:, 1])).all(axis=1).any(), p
+        assert in_cover(model, boxes, p), p
 
 
 def test_every_box_of_the_cover_keeps_the_class_of_a_forward_singularity(section):

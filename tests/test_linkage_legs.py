@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hexapod_support import base_and_platform, forward_singular_points, in_cover, legs, pluecker_det
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
@@ -22,11 +23,7 @@ from solver.witness import witness
 
 LINKAGES = Path(__file__).parent.parent / "examples" / "linkages"
 RNG_SEED = 11
-
-# The Gough–Stewart example's geometry, from its description (not from the derived text).
-BASE_ANGLES = np.array([0.0, 0.3, 2.094, 2.394, 4.189, 4.489])
-PLATFORM_ANGLES = np.array([-0.35, 0.35, 1.744, 2.444, 3.839, 4.539])
-ORIENTATION = (0.1, -0.15, 0.2)  # roll, pitch, yaw
+# The Gough–Stewart example has the geometry of tests/data's platform (hexapod_support).
 
 
 def gough_stewart_doc() -> dict:
@@ -58,53 +55,14 @@ def roles(model) -> dict[str, set[str]]:
     return out
 
 
-def anchors() -> tuple[np.ndarray, np.ndarray]:
-    """Base anchors A_i (ground frame) and platform anchors B_i (platform frame)."""
-    a = np.stack([np.cos(BASE_ANGLES), np.sin(BASE_ANGLES), 0 * BASE_ANGLES], axis=1)
-    b = 0.55 * np.stack([np.cos(PLATFORM_ANGLES), np.sin(PLATFORM_ANGLES),
-                         0 * PLATFORM_ANGLES], axis=1)
-    return a, b
-
-
-def gs_legs(p: np.ndarray, orientation=ORIENTATION) -> np.ndarray:
-    """The six leg vectors u_i = B_i - A_i (world) with the platform's origin at p."""
-    a, b = anchors()
-    turn = Rotation.from_euler("xyz", orientation)  # Rz(yaw) Ry(pitch) Rx(roll)
-    return p + turn.apply(b) - a
-
-
 def gs_values(p: np.ndarray) -> dict[str, float]:
     """The example's variables at platform position p: the legs' lengths from the pose."""
     values = dict(zip("xyz", map(float, p), strict=True))
-    values |= dict(zip(("roll", "pitch", "yaw"), ORIENTATION, strict=True))
-    for i, u in enumerate(gs_legs(p)):
+    values |= dict(zip(("roll", "pitch", "yaw"), map(float, base_and_platform()[2]),
+                       strict=True))
+    for i, u in enumerate(legs(p)):
         values[f"L{i + 1}"] = float(np.linalg.norm(u))
     return values
-
-
-def pluecker_det(p: np.ndarray) -> float:
-    """det of the legs' Pluecker lines (direction u_i, moment A_i x u_i) at position p."""
-    a, _ = anchors()
-    u = gs_legs(p)
-    return float(np.linalg.det(np.hstack([u, np.cross(a, u)])))
-
-
-def pluecker_roots(xy) -> list[np.ndarray]:
-    """Positions where pluecker_det changes sign along z in [0.1, 0.6] (bisection to 1e-10)."""
-    points = []
-    for x, y in xy:
-        zs = np.linspace(0.1, 0.6, 101)
-        dets = [pluecker_det(np.array([x, y, z])) for z in zs]
-        for k in np.flatnonzero(np.sign(dets[:-1]) != np.sign(dets[1:])):
-            lo, hi = zs[k], zs[k + 1]
-            while hi - lo > 1e-10:
-                mid = 0.5 * (lo + hi)
-                if np.sign(pluecker_det(np.array([x, y, mid]))) == np.sign(dets[k]):
-                    lo = mid
-                else:
-                    hi = mid
-            points.append(np.array([x, y, 0.5 * (lo + hi)]))
-    return points
 
 
 # (a) the derived equations at configurations computed from the geometry
@@ -143,7 +101,7 @@ def test_a_free_platform_gets_its_whole_pose_and_the_count_holds():
                          rng.uniform(-0.3, 0.3, (10, 3)), strict=True):
         values = dict(zip("xyz", map(float, p), strict=True))
         values |= dict(zip(("roll", "pitch", "yaw"), map(float, angles), strict=True))
-        for i, u in enumerate(gs_legs(p, angles)):
+        for i, u in enumerate(legs(p, angles)):
             values[f"L{i + 1}"] = float(np.linalg.norm(u))
         assert residual(model, values) < 1e-9
     doc["joints"][0]["actuated"] = False
@@ -197,7 +155,7 @@ def test_a_body_joined_to_a_free_body_is_placed_from_it():
         values = dict(zip("xyz", map(float, p), strict=True))
         values |= dict(zip(("roll", "pitch", "yaw"), map(float, angles), strict=True))
         values |= dict(zip(("roll_tool", "pitch_tool", "yaw_tool"), found.x, strict=True))
-        for i, u in enumerate(gs_legs(p, angles)):
+        for i, u in enumerate(legs(p, angles)):
             values[f"L{i + 1}"] = float(np.linalg.norm(u))
         for j, u in enumerate(tool_legs(found.x)):
             values[f"m{j + 1}"] = float(np.linalg.norm(u))
@@ -269,20 +227,16 @@ def test_r_p_s_legs_are_a_distance_and_a_plane_equation_each():
 # (b) the forward cover of the Gough–Stewart example holds the roots of the Pluecker
 # determinant
 
-def test_the_forward_cover_holds_the_pluecker_roots():
+def test_the_forward_cover_holds_the_forward_singular_points():
     model = model_of(gough_stewart_doc())
     system = build_system(model, SPECS["forward"])
     result = solve_paver(system, model).run(0.3)
     assert result.complete
-    names = list(model.qnames)
-    axes = [names.index(v) for v in ("x", "y", "z", *(f"L{i}" for i in range(1, 7)))]
-    cover = result.solutions[:, :, axes]
     xy = [(x, y) for x in np.linspace(0.1, 0.9, 5) for y in np.linspace(-0.9, -0.1, 5)]
-    points = pluecker_roots(xy)
+    points = forward_singular_points(xy)
     assert len(points) >= 10
     for p in points:
-        u = np.r_[p, [gs_values(p)[f"L{i}"] for i in range(1, 7)]]
-        assert ((cover[:, 0] <= u) & (u <= cover[:, 1])).all(axis=1).any(), p
+        assert in_cover(model, result.solutions, p), p
 
 
 # (c) the classes of a reduced leg against the same mechanism written joint by joint
@@ -373,7 +327,7 @@ def joint_by_joint_values(p: np.ndarray) -> dict[str, float]:
     """The joint-by-joint form's variables at platform position p: the legs' lengths, and the
     U angles that turn each cylinder's x axis, Rz(u_1) Ry(u_2) e_x, along its leg."""
     values = gs_values(p)
-    for i, u in enumerate(gs_legs(p)):
+    for i, u in enumerate(legs(p)):
         values[f"u{i + 1}_1"] = float(np.arctan2(u[1], u[0]))
         values[f"u{i + 1}_2"] = float(np.arcsin(-u[2] / np.linalg.norm(u)))
     return values
@@ -390,7 +344,7 @@ def test_u_p_s_legs_keep_the_classes_of_the_gough_stewart_joints():
          "equations": derivation.equations}))
     reduced = model_of(gough_stewart_doc())
     assert (full.N, full.n) == (18, 6)
-    singular = pluecker_roots([(0.3, -0.6), (0.7, -0.4), (0.5, -0.8)])
+    singular = forward_singular_points([(0.3, -0.6), (0.7, -0.4), (0.5, -0.8)])
     assert len(singular) >= 3
     for p in singular:
         assert class_at(full, joint_by_joint_values(p)) == class_at(reduced, gs_values(p)) == (
