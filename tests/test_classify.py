@@ -9,7 +9,14 @@ import scipy.linalg
 from solver.certificates import box_margins, weyl_margin
 from solver.classes import CLASSES
 from solver.classify import Classifier
-from solver.model import FORWARD, build_system, compile_mechanism, lift, load_mechanism
+from solver.model import (
+    Kernel,
+    SystemSpec,
+    build_system,
+    compile_mechanism,
+    lift,
+    load_mechanism,
+)
 from solver.paver import Paver
 from solver.tests_spec import class_test, removes, spec
 from solver.witness import (
@@ -218,15 +225,15 @@ def test_refine_separates_the_classes_meeting_at_a_crossing(model, classifier):
     x = find_point(model, system, spec("T7+T8"), system.initial_box, [start])
     q = x[: model.n_q]
     assert witness(model, q)[0] == ("RI", "RO", "II", "IO")
-    forward = build_system(model, FORWARD)
+    # the box around the crossing that the left-kernel form of the forward system gives
+    forward = build_system(model, SystemSpec("forward", (Kernel("xi", "L_I", "left"),)))
     solutions = Paver(forward).run(0.1, boxes=forward.box_from_q(*around(q, 0.1))[None]).solutions
     box = next(b for b in solutions if np.all(b[0, : len(q)] <= q) and np.all(q <= b[1, : len(q)]))
     q_lo, q_hi = box[0, : len(q)], box[1, : len(q)]
     whole = classifier.classify(q_lo, q_hi)
     assert set(whole.confirmed) == {("RI", "IO"), ("RO", "II"), ("RI", "RO", "II", "IO")}
     leaves = classifier.refine(q_lo, q_hi, floor=0.05)
-    counts = {len(r.candidates) for _, _, r in leaves}
-    assert 1 in counts and 3 in counts and counts <= {1, 2, 3}
+    assert {len(r.candidates) for _, _, r in leaves} == {1, 3}
     for lo, hi, r in leaves:
         assert np.all(lo >= q_lo) and np.all(hi <= q_hi)
         assert set(r.confirmed) <= set(r.candidates)
