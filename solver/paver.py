@@ -2,9 +2,10 @@
 
 A box is contracted by interval propagation and, while that still shrinks it significantly, by
 the LP shrink.  An empty box is dropped, a box whose y variables are all narrower than ``sigma``
-is a solution box, any other box is bisected (:meth:`Paver.split_variable`).  Boxes are
-processed in batches (propagation is vectorised over a batch) but each box's subtree depends on
-that box alone, so runs split over processes or machines give the same solution boxes.
+is a solution box (unless the paver's prover shows it empty), any other box is bisected
+(:meth:`Paver.split_variable`).  Boxes are processed in batches (propagation is vectorised over
+a batch) but each box's subtree depends on that box alone, so runs split over processes or
+machines give the same solution boxes.
 """
 
 from __future__ import annotations
@@ -369,7 +370,9 @@ def solve_paver(system: ExpandedSystem, model) -> Paver:
     least ``SPLIT_WIDTH`` wide get split shrinks (:meth:`Paver._split_shrink`): at sigma 0.3
     the paper's example 20 % and the 3-RPR 17 % faster, with 6 % and 11 % fewer boxes.  Such
     boxes are also bisected where the equations vary most (:meth:`Paver.split_variable`): 6 %
-    fewer boxes for the paper's example at sigma 0.1, 14 % for the 3-RPR at 0.3."""
+    fewer boxes for the paper's example at sigma 0.1, 14 % for the 3-RPR at 0.3.  A box that
+    comes under sigma is dropped if the system with its kernel on the other side of the matrix
+    proves it empty (:class:`EmptinessProof`, ``solver.model.other_side``)."""
     if not system.kernels:
         return Paver(system, measure="q")
     return Paver(system, measure="q", lp_factor=KERNEL_LP_FACTOR, lp_floor=KERNEL_LP_FLOOR,

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.model.angles import PAD, Chord, arc_box, joint_limit_chord
-from solver.model.expr import parse_equation, parse_expression
+from solver.model.expr import Symbols, parse_equation, parse_expression
 from solver.model.mechanism import ROLES, Mechanism
 from solver.model.poly import Poly, PolyArray
 
@@ -101,7 +101,7 @@ def compile_mechanism(mech: Mechanism) -> Model:
     columns = tuple(v.name for role in ROLES for v in mech.variables if v.role == role)
     n = sum(v.role == "input" for v in mech.variables)
     N = len(raw_phi)
-    fixed = _fixed_coordinates(mech)
+    fixed = _fixed_coordinates(mech, symbols)
     phi = tuple(eq.substitute(fixed) for eq in raw_phi)
     L_poly = _velocity_matrix(mech, raw_phi, columns)
     L_poly.flat[:] = [entry.substitute(fixed) for entry in L_poly.flat]
@@ -127,10 +127,10 @@ def compile_mechanism(mech: Mechanism) -> Model:
     )
 
 
-def _fixed_coordinates(mech: Mechanism) -> dict[int, float]:
-    """The q coordinates of the variables given a ``value``: a real's value, an angle's cosine
-    and sine -- substituted into Phi and L, so the relaxations never carry them as factors."""
-    symbols = mech.symbols()
+def _fixed_coordinates(mech: Mechanism, symbols: Symbols) -> dict[int, float]:
+    """The q coordinates of the variables given a ``value`` (``symbols``: the mechanism's
+    coordinate indices): a real's value, an angle's cosine and sine -- substituted into Phi and
+    L, so the relaxations never carry them as factors."""
     fixed: dict[int, float] = {}
     for var in mech.variables:
         if var.value is None:
