@@ -30,7 +30,7 @@ from service.app import create_app
 from worker.main import RETRY_FIRST
 
 OUTAGE_SECONDS = 3.0
-SIGMA = 0.02  # about 2,000 boxes: the job is still solving when Redis goes away
+SIGMA = 0.01  # about 4,000 boxes: the job is still solving when Redis goes away
 
 
 class DurableRedis:
